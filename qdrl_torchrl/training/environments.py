@@ -1,0 +1,101 @@
+"""TorchRL environments around the gymnasium worlds (training and evaluation)."""
+
+from __future__ import annotations
+
+import copy
+
+import gymnasium as gym
+from torchrl.envs import Compose, GymWrapper, RewardSum, SerialEnv, StepCounter, TransformedEnv
+
+from qdrl_torchrl.envs.gym_baselines import make_cartpole, make_frozenlake
+
+ENV_KINDS = ("turtlebot", "frozenlake", "cartpole")
+
+
+class ResetSnapshot(gym.Wrapper):
+    """Remembers what the next ``reset()`` depends on, so a checkpoint can replay it exactly.
+
+    A checkpoint is taken right after an episode ended, when the collector has already reset
+    the env. What that reset drew (dynamic world: the goal; CartPole: the start) came from the
+    env's ``np_random`` and, for the dynamic world, the moving obstacles' state, captured here
+    just before every reset. ``restore_next_reset(snapshot)`` makes the next reset start from
+    that snapshot, so a resumed run's first episode is bit-identical to the original's.
+    """
+
+    def __init__(self, env: gym.Env):
+        super().__init__(env)
+        self.last_reset_snapshot: dict | None = None
+        self._pending: dict | None = None
+
+    def _capture(self) -> dict:
+        base = self.env.unwrapped
+        extra = base.get_extra_state() if hasattr(base, "get_extra_state") else None
+        return {"np_random": copy.deepcopy(base.np_random.bit_generator.state), "extra": extra}
+
+    def restore_next_reset(self, snapshot: dict) -> None:
+        self._pending = snapshot
+
+    def reset(self, *, seed=None, options=None):
+        if self._pending is not None and seed is None:
+            base = self.env.unwrapped
+            base.np_random.bit_generator.state = self._pending["np_random"]
+            if self._pending["extra"] is not None:
+                base.set_extra_state(self._pending["extra"])
+            self._pending = None
+        if seed is None:
+            self.last_reset_snapshot = self._capture()
+            return self.env.reset(options=options)
+        self.last_reset_snapshot = None  # a seeded reset replays from its seed alone
+        return self.env.reset(seed=seed, options=options)
+
+
+def make_gym_env(kind: str, gym_id: str, *, max_episode_steps: int,
+                 progress_margin: float = 0.1, render_mode: str | None = None) -> gym.Env:
+    """Build one gymnasium env of the given kind (see ``conf/env/*.yaml``)."""
+    if kind == "turtlebot":
+        import qdrl_torchrl  # noqa: F401  (registers the Turtlebot ids)
+
+        return gym.make(gym_id, max_episode_steps=max_episode_steps,
+                        progress_margin=progress_margin, render_mode=render_mode)
+    if kind == "frozenlake":
+        return make_frozenlake(max_episode_steps, render_mode=render_mode)
+    if kind == "cartpole":
+        return make_cartpole(max_episode_steps, render_mode=render_mode)
+    raise ValueError(f"unknown env kind {kind!r}; expected one of {', '.join(ENV_KINDS)}")
+
+
+def make_env(kind: str, gym_id: str, *, max_episode_steps: int, progress_margin: float = 0.1,
+             device: str = "cpu") -> TransformedEnv:
+    """The training env: the gymnasium env in TorchRL's GymWrapper, plus the episode return.
+
+    Actions are categorical integers (0..n-1); ``("next", "episode_reward")`` carries the
+    running return that the training loop logs when an episode ends.
+    """
+    base = GymWrapper(
+        ResetSnapshot(make_gym_env(kind, gym_id, max_episode_steps=max_episode_steps,
+                                   progress_margin=progress_margin)),
+        categorical_action_encoding=True,
+        device=device,
+    )
+    return TransformedEnv(base, RewardSum())
+
+
+def snapshot_wrapper(env: TransformedEnv) -> ResetSnapshot:
+    """The ``ResetSnapshot`` inside a training env built by ``make_env``."""
+    return env.base_env._env
+
+
+def make_eval_env(kind: str, gym_id: str, *, n_envs: int, max_episode_steps: int,
+                  progress_margin: float = 0.1, device: str = "cpu") -> TransformedEnv:
+    """``n_envs`` copies of the env stepped in lock-step (one batched policy call per step)."""
+
+    def make_one():
+        return GymWrapper(
+            make_gym_env(kind, gym_id, max_episode_steps=max_episode_steps,
+                         progress_margin=progress_margin),
+            categorical_action_encoding=True,
+            device=device,
+        )
+
+    base = make_one() if n_envs == 1 else SerialEnv(n_envs, make_one)
+    return TransformedEnv(base, Compose(RewardSum(), StepCounter()))

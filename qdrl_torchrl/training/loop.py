@@ -1,0 +1,247 @@
+"""The double-DQN training loop, top to bottom like CleanRL's.
+
+collect one step -> store -> sample 64 -> loss -> optimizer step -> target update ->
+epsilon schedule -> evaluate (every ``eval_every``) -> log -> checkpoint (at episode ends).
+"""
+
+from __future__ import annotations
+
+import random
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import torch
+from torchrl.record.loggers.csv import CSVLogger
+from tqdm import tqdm
+
+from qdrl_torchrl.models import make_qnet
+from qdrl_torchrl.training import checkpoint as ckpt
+from qdrl_torchrl.training.components import (
+    make_actor,
+    make_collector,
+    make_exploration_policy,
+    make_loss,
+    make_optimizer,
+    make_replay_buffer,
+    make_target_updater,
+)
+from qdrl_torchrl.training.environments import make_env, make_eval_env, snapshot_wrapper
+from qdrl_torchrl.training.evaluation import check_deterministic, eval_mode, eval_seed, evaluate
+from qdrl_torchrl.training.run_files import CHECKPOINT, truncate_scalars
+from qdrl_torchrl.training.schedule import epsilon_at
+
+
+@dataclass
+class TrainSettings:
+    """Everything the loop needs, as plain values (the entry point fills it from the config)."""
+
+    # environment
+    kind: str
+    gym_id: str
+    static_world: bool
+    max_episode_steps: int
+    progress_margin: float
+    # Q-function
+    arch: str
+    layers: int | None
+    units: list | None
+    n_qubits: int | None
+    readout: str
+    backend: str
+    # budget and protocol
+    seed: int
+    max_iterations: int
+    init_random_frames: int
+    eval_every: int
+    eval_episodes: int
+    solved_threshold: float | None
+    eps_start: float
+    eps_min: float
+    eps_factor: float
+    eps_every: int
+    buffer_size: int
+    batch_size: int
+    target_update_every: int
+    gamma: float
+    lr: dict = field(default_factory=dict)
+    loss: str = "huber"
+    device: str = "cpu"
+    log_every: int = 100
+    checkpoint_every: int = 1000
+    progress: bool = False
+
+
+@dataclass
+class LoopState:
+    """Counters and statistics that a checkpoint carries."""
+
+    iteration: int = 0
+    solved: bool = False
+    steps_to_solve: int | None = None
+    best_eval_reward: float = float("-inf")
+    best_eval_iteration: int = 0
+    best_eval_goals: float = 0.0
+    last_eval_reward: float | None = None
+    episodes: int = 0
+    elapsed_s: float = 0.0
+    phase_s: dict = field(default_factory=lambda: {"env": 0.0, "learn": 0.0, "eval": 0.0})
+    last_checkpoint: int = 0
+
+
+def seed_everything(seed: int) -> None:
+    random.seed(seed)
+    np.random.seed(seed % 2**32)
+    torch.manual_seed(seed)
+
+
+def train(s: TrainSettings, run_dir: Path) -> dict:
+    """Train one run in ``run_dir`` (resuming from its checkpoint if there is one)."""
+    run_dir = Path(run_dir)
+    seed_everything(s.seed)
+
+    env = make_env(s.kind, s.gym_id, max_episode_steps=s.max_episode_steps,
+                   progress_margin=s.progress_margin, device=s.device)
+    mode = eval_mode(s.kind, s.static_world)
+    eval_env = make_eval_env(s.kind, s.gym_id, n_envs=1 if mode == "single-deterministic" else s.eval_episodes,
+                             max_episode_steps=s.max_episode_steps, progress_margin=s.progress_margin,
+                             device=s.device)
+    n_features = env.observation_spec["observation"].shape[-1]
+    n_actions = env.action_spec.space.n
+    qnet, n_params = make_qnet(s.arch, n_features, n_actions, layers=s.layers, units=s.units,
+                               n_qubits=s.n_qubits, readout=s.readout, backend=s.backend)
+    qnet = qnet.to(s.device)
+    actor = make_actor(qnet, env.action_spec)
+    policy = make_exploration_policy(actor, env.action_spec, s.eps_start)
+    egreedy = policy[-1]
+    loss_module = make_loss(actor, env.action_spec, gamma=s.gamma, loss=s.loss)
+    target_updater = make_target_updater(loss_module, s.target_update_every)
+    optimizer = make_optimizer(actor, s.lr)
+    buffer = make_replay_buffer(s.buffer_size, s.batch_size)
+
+    state = LoopState()
+    checkpoint_path = run_dir / CHECKPOINT
+    payload = ckpt.load_checkpoint(checkpoint_path) if checkpoint_path.is_file() else None
+    if payload is None:
+        env.set_seed(s.seed)
+    elif payload["env_snapshot"] is not None:
+        snapshot_wrapper(env).restore_next_reset(payload["env_snapshot"])
+    random_frames = s.init_random_frames if payload is None else 0
+    collector = make_collector(env, policy, init_random_frames=random_frames,
+                               total_frames=random_frames + s.max_iterations + 1)
+    if payload is not None:
+        state = LoopState(**ckpt.restore_checkpoint(payload, loss_module=loss_module, optimizer=optimizer,
+                                                    buffer=buffer, target_updater=target_updater))
+        truncate_scalars(run_dir / "scalars", state.iteration)
+    logger = CSVLogger(exp_name=".", log_dir=str(run_dir))
+    frames = iter(collector)
+
+    def run_eval(iteration: int) -> None:
+        t0 = time.perf_counter()
+        result = evaluate(eval_env, actor, n_episodes=s.eval_episodes, max_steps=s.max_episode_steps,
+                          mode=mode, seed=eval_seed(s.seed, iteration))
+        state.phase_s["eval"] += time.perf_counter() - t0
+        state.last_eval_reward = result.reward_mean
+        if result.reward_mean > state.best_eval_reward:
+            state.best_eval_reward = result.reward_mean
+            state.best_eval_iteration = iteration
+            state.best_eval_goals = result.goals
+        if s.solved_threshold is not None and result.reward_mean > s.solved_threshold and not state.solved:
+            state.solved, state.steps_to_solve = True, iteration
+        for name, value in (("reward_mean", result.reward_mean), ("reward_std", result.reward_std),
+                            ("goals", result.goals), ("episode_length_mean", result.length_mean)):
+            logger.log_scalar(f"eval/{name}", value, step=iteration)
+
+    start = time.perf_counter() - state.elapsed_s
+    if payload is None:
+        t0 = time.perf_counter()
+        for _ in range(s.init_random_frames):
+            buffer.extend(next(frames))
+        state.phase_s["env"] += time.perf_counter() - t0
+        run_eval(0)
+        if mode == "single-deterministic" and not check_deterministic(
+                eval_env, actor, max_steps=s.max_episode_steps, seed=eval_seed(s.seed, 0)):
+            raise RuntimeError("evaluation env is not deterministic; set mode batched")
+
+    bar = tqdm(total=s.max_iterations, initial=state.iteration, disable=not s.progress,
+               desc="train", unit="it", dynamic_ncols=True, file=sys.stderr)
+    window_loss, window_t0, window_it0 = [], time.perf_counter(), state.iteration
+    while state.iteration < s.max_iterations and not state.solved:
+        # 1. act: one epsilon-greedy step, stored in the replay buffer
+        t0 = time.perf_counter()
+        egreedy.eps.fill_(epsilon_at(state.iteration, start=s.eps_start, minimum=s.eps_min,
+                                     factor=s.eps_factor, every=s.eps_every))
+        step = next(frames)
+        buffer.extend(step)
+        t1 = time.perf_counter()
+        # 2. learn: one gradient step on 64 uniformly sampled transitions
+        loss = loss_module(buffer.sample())["loss"]
+        optimizer.zero_grad(set_to_none=True)
+        loss.backward()
+        optimizer.step()
+        target_updater.step()
+        t2 = time.perf_counter()
+        state.phase_s["env"] += t1 - t0
+        state.phase_s["learn"] += t2 - t1
+        state.iteration += 1
+        window_loss.append(loss.item())
+        episode_ended = bool(step["next", "done"].any())
+        if episode_ended:
+            state.episodes += 1
+            logger.log_scalar("train/episode_reward", float(step["next", "episode_reward"].sum()),
+                              step=state.iteration)
+
+        # 3. evaluate, log, checkpoint
+        if state.iteration % s.eval_every == 0:
+            run_eval(state.iteration)
+        if state.iteration % s.log_every == 0 or state.solved or state.iteration == s.max_iterations:
+            now = time.perf_counter()
+            state.elapsed_s = now - start
+            logger.log_scalar("train/loss", float(np.mean(window_loss)), step=state.iteration)
+            logger.log_scalar("train/epsilon", float(egreedy.eps), step=state.iteration)
+            logger.log_scalar("time/steps_per_s", (state.iteration - window_it0) / max(now - window_t0, 1e-9),
+                              step=state.iteration)
+            logger.log_scalar("time/wall_s", state.elapsed_s, step=state.iteration)
+            for phase, seconds in state.phase_s.items():
+                logger.log_scalar(f"time/{phase}_s", seconds, step=state.iteration)
+            bar.set_postfix(eps=f"{float(egreedy.eps):.3f}", eval=f"{state.last_eval_reward:.2f}",
+                            refresh=False)
+            window_loss, window_t0, window_it0 = [], now, state.iteration
+        bar.update(1)
+        # Checkpoint only where the env was just reset, so the snapshot describes it fully;
+        # starting the search checkpoint_every - max_episode_steps after the last one keeps
+        # the gap (and what a killed job loses) at most checkpoint_every iterations.
+        due = state.iteration - state.last_checkpoint >= max(1, s.checkpoint_every - s.max_episode_steps)
+        if episode_ended and due:
+            save(state, start, loss_module, optimizer, buffer, target_updater, env, checkpoint_path)
+    bar.close()
+    collector.shutdown()
+    eval_env.close()
+    state.elapsed_s = time.perf_counter() - start
+    return {
+        "params": n_params,
+        "solved": state.solved,
+        "steps_to_solve": state.steps_to_solve if state.solved else (
+            s.max_iterations if s.solved_threshold is not None else None),
+        "best_eval_reward": state.best_eval_reward,
+        "best_eval_iteration": state.best_eval_iteration,
+        "best_eval_goals": state.best_eval_goals,
+        "final_eval_reward": state.last_eval_reward,
+        "iterations": state.iteration,
+        "max_iterations": s.max_iterations,
+        "wall_time_s": state.elapsed_s,
+        "episodes": state.episodes,
+        "eval_mode": mode,
+        "phase_s": dict(state.phase_s),
+    }
+
+
+def save(state: LoopState, start: float, loss_module, optimizer, buffer, target_updater, env,
+         path: Path) -> None:
+    state.elapsed_s = time.perf_counter() - start
+    state.last_checkpoint = state.iteration
+    ckpt.save_checkpoint(path, loss_module=loss_module, optimizer=optimizer, buffer=buffer,
+                         target_updater=target_updater, loop_state=dict(state.__dict__),
+                         env_snapshot=snapshot_wrapper(env).last_reset_snapshot)
