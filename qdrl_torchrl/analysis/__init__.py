@@ -1,0 +1,60 @@
+"""Analysis of sweeps: load run directories, compute the paper's statistics, make its tables
+and figures (``docs/ANALYSIS.md``).
+
+>>> from qdrl_torchrl.analysis import load_sweep, step_statistics, results_table  # doctest: +SKIP
+>>> data = load_sweep("runs/")                                                      # doctest: +SKIP
+>>> print(results_table(step_statistics(data.runs), "3x3").to_markdown())          # doctest: +SKIP
+
+Command line: ``python -m qdrl_torchrl.analysis report <sweep_root> --out <dir>``.
+"""
+from .loading import (
+    EVAL_COLUMNS,
+    RUN_COLUMNS,
+    SweepData,
+    find_run_dirs,
+    load_run,
+    load_sweep,
+    parse_run_name,
+    read_scalar_csv,
+    read_scalars,
+    size_label,
+)
+from .statistics import (
+    best_configurations,
+    carry_forward,
+    curve_band,
+    dynamic_statistics,
+    mean_ci,
+    scaling_statistics,
+    step_statistics,
+    t_quantile,
+    wallclock_statistics,
+)
+from .tables import (
+    Table,
+    dyn_stats_comparison_table,
+    dyn_stats_table,
+    results_comparison_table,
+    results_table,
+    scaling_comparison_table,
+    scaling_table,
+    wallclock_table,
+)
+
+__all__ = [
+    "EVAL_COLUMNS", "RUN_COLUMNS", "SweepData", "find_run_dirs", "load_run", "load_sweep",
+    "parse_run_name", "read_scalar_csv", "read_scalars", "size_label",
+    "best_configurations", "carry_forward", "curve_band", "dynamic_statistics", "mean_ci",
+    "scaling_statistics", "step_statistics", "t_quantile", "wallclock_statistics",
+    "Table", "dyn_stats_comparison_table", "dyn_stats_table", "results_comparison_table",
+    "results_table", "scaling_comparison_table", "scaling_table", "wallclock_table",
+    "build_report", "EmptySweepError",
+]
+
+
+def __getattr__(name):  # report and figures import pyplot: load them on first use only
+    if name in ("build_report", "EmptySweepError", "Report", "build_tables"):
+        from . import report
+
+        return getattr(report, name)
+    raise AttributeError(name)

@@ -11,8 +11,6 @@ from torchrl.envs import EnvBase
 from torchrl.modules import EGreedyModule, QValueActor
 from torchrl.objectives import DQNLoss, HardUpdate, ValueEstimators
 
-from qdrl_torchrl.models import parameter_groups
-
 LOSS_FUNCTIONS = {"huber": "smooth_l1", "l2": "l2"}
 
 
@@ -59,6 +57,8 @@ def make_target_updater(loss_module: DQNLoss, every: int) -> HardUpdate:
 
 def make_optimizer(actor: torch.nn.Module, lr: dict) -> torch.optim.Adam:
     """Adam with the paper's groups (PQC: input scaling, circuit, output scaling; NN: one)."""
+    from qdrl_torchrl.models import parameter_groups
+
     groups = parameter_groups(
         actor,
         lr_nn=lr["nn"],
@@ -66,7 +66,8 @@ def make_optimizer(actor: torch.nn.Module, lr: dict) -> torch.optim.Adam:
         lr_theta=lr["theta"],
         lr_output_scale=lr["output_scale"],
     )
-    return torch.optim.Adam(groups)
+    # fused: one kernel for all parameters; halves the optimizer step on CPU (benchmarks/train_step.py)
+    return torch.optim.Adam(groups, fused=True)
 
 
 def make_replay_buffer(capacity: int, batch_size: int) -> TensorDictReplayBuffer:

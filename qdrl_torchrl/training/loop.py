@@ -91,6 +91,31 @@ class LoopState:
     last_checkpoint: int = 0
 
 
+@dataclass
+class Agent:
+    """The learner's pieces: greedy actor, exploration policy, loss, target updater, optimizer."""
+
+    actor: torch.nn.Module
+    policy: torch.nn.Module
+    loss_module: torch.nn.Module
+    target_updater: object
+    optimizer: torch.optim.Optimizer
+    n_params: int
+
+
+def build_agent(s: TrainSettings, env) -> Agent:
+    """The Q-network shaped from the env's specs, wrapped for acting and double-DQN learning."""
+    n_features = env.observation_spec["observation"].shape[-1]
+    n_actions = env.action_spec.space.n
+    qnet, n_params = make_qnet(s.arch, n_features, n_actions, layers=s.layers, units=s.units,
+                               n_qubits=s.n_qubits, readout=s.readout, backend=s.backend)
+    actor = make_actor(qnet.to(s.device), env.action_spec)
+    policy = make_exploration_policy(actor, env.action_spec, s.eps_start)
+    loss_module = make_loss(actor, env.action_spec, gamma=s.gamma, loss=s.loss)
+    return Agent(actor, policy, loss_module, make_target_updater(loss_module, s.target_update_every),
+                 make_optimizer(actor, s.lr), n_params)
+
+
 def seed_everything(seed: int) -> None:
     random.seed(seed)
     np.random.seed(seed % 2**32)
@@ -108,17 +133,9 @@ def train(s: TrainSettings, run_dir: Path) -> dict:
     eval_env = make_eval_env(s.kind, s.gym_id, n_envs=1 if mode == "single-deterministic" else s.eval_episodes,
                              max_episode_steps=s.max_episode_steps, progress_margin=s.progress_margin,
                              device=s.device)
-    n_features = env.observation_spec["observation"].shape[-1]
-    n_actions = env.action_spec.space.n
-    qnet, n_params = make_qnet(s.arch, n_features, n_actions, layers=s.layers, units=s.units,
-                               n_qubits=s.n_qubits, readout=s.readout, backend=s.backend)
-    qnet = qnet.to(s.device)
-    actor = make_actor(qnet, env.action_spec)
-    policy = make_exploration_policy(actor, env.action_spec, s.eps_start)
-    egreedy = policy[-1]
-    loss_module = make_loss(actor, env.action_spec, gamma=s.gamma, loss=s.loss)
-    target_updater = make_target_updater(loss_module, s.target_update_every)
-    optimizer = make_optimizer(actor, s.lr)
+    agent = build_agent(s, env)
+    actor, egreedy, loss_module = agent.actor, agent.policy[-1], agent.loss_module
+    target_updater, optimizer, n_params = agent.target_updater, agent.optimizer, agent.n_params
     buffer = make_replay_buffer(s.buffer_size, s.batch_size)
 
     state = LoopState()
@@ -129,7 +146,7 @@ def train(s: TrainSettings, run_dir: Path) -> dict:
     elif payload["env_snapshot"] is not None:
         snapshot_wrapper(env).restore_next_reset(payload["env_snapshot"])
     random_frames = s.init_random_frames if payload is None else 0
-    collector = make_collector(env, policy, init_random_frames=random_frames,
+    collector = make_collector(env, agent.policy, init_random_frames=random_frames,
                                total_frames=random_frames + s.max_iterations + 1)
     if payload is not None:
         state = LoopState(**ckpt.restore_checkpoint(payload, loss_module=loss_module, optimizer=optimizer,
@@ -217,6 +234,8 @@ def train(s: TrainSettings, run_dir: Path) -> dict:
         if episode_ended and due:
             save(state, start, loss_module, optimizer, buffer, target_updater, env, checkpoint_path)
     bar.close()
+    # The final checkpoint is for `qdrl_torchrl.evaluate`; the run's summary marks it complete.
+    save(state, start, loss_module, optimizer, buffer, target_updater, env, checkpoint_path)
     collector.shutdown()
     eval_env.close()
     state.elapsed_s = time.perf_counter() - start

@@ -1,0 +1,51 @@
+"""Command line: ``python -m qdrl_torchrl.analysis report <sweep_root> --out <dir>``.
+
+Exit status: 0 on success, 1 when the sweep root holds no usable run or does not exist (a
+one-line message on stderr, no traceback), 2 on bad arguments.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+
+import matplotlib
+
+matplotlib.use("Agg")  # headless: the CLI only writes files
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m qdrl_torchrl.analysis",
+                                     description="Tables and figures of a qdrl_torchrl sweep, from its logs.")
+    sub = parser.add_subparsers(dest="command", required=True)
+    rp = sub.add_parser("report", help="write every table (md + tex) and figure (png + pdf)")
+    rp.add_argument("sweep_root", help="directory holding run directories at any depth")
+    rp.add_argument("--out", required=True, help="output directory (created)")
+    rp.add_argument("--include-incomplete", action="store_true",
+                    help="keep runs without summary.json (curves only; no step statistics)")
+    sp = sub.add_parser("summary", help="print how many runs load and why others were skipped")
+    sp.add_argument("sweep_root")
+    args = parser.parse_args(argv)
+
+    from .loading import load_sweep
+    from .report import EmptySweepError, build_report
+
+    try:
+        if args.command == "summary":
+            data = load_sweep(args.sweep_root)
+            print(data.describe())
+            for r in data.skipped.itertuples():
+                print(f"  skipped {r.run_id}: {r.status}: {r.reason}")
+            return 0 if len(data.runs) else 1
+        rep = build_report(args.sweep_root, args.out, include_incomplete=args.include_incomplete)
+    except (EmptySweepError, FileNotFoundError) as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 1
+    print(rep.describe())
+    for r in rep.data.skipped.itertuples():
+        print(f"  skipped {r.run_id}: {r.status}: {r.reason}")
+    print(f"see {rep.out / 'report.md'}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

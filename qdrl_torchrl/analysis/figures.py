@@ -1,0 +1,160 @@
+"""The paper's figures from sweep DataFrames (matplotlib, Agg backend; no seaborn).
+
+* :func:`plot_box` -- Figure box: training steps per configuration, worlds (rows) x
+  architectures (columns); box = quartiles and median, whiskers 1.5 IQR, fliers.
+* :func:`plot_best` -- Figure best_20: mean eval reward with a 95 % Student-t band of the best
+  configuration (lowest mean steps) of each architecture, one panel per static world.
+* :func:`plot_dynamic` -- Figure dyn_res: eval reward (left) and goals reached (right) over
+  training in the dynamic world, mean and 95 % band over seeds (the goals band is clipped at 0).
+
+As in the paper, negative rewards are drawn scaled by ``negative_scale`` (default 0.1) for
+readability; pass 1.0 for raw values. Runs that stopped early are carried forward (see
+:func:`.statistics.curve_band`); in best_20 all curves of a panel are padded to the panel's last
+evaluation step, as the paper's were. Every function returns the Figure; :func:`save_figure` writes
+PNG and PDF. The backend is left to the caller (the CLI selects Agg; notebooks keep inline).
+"""
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+
+import matplotlib.pyplot as plt
+import numpy as np
+import pandas as pd
+
+from .loading import ARCH_LABELS, ARCH_ORDER, STATIC_ENVS
+from .statistics import best_configurations, curve_band, order_configs
+
+__all__ = ["plot_box", "plot_best", "plot_dynamic", "save_figure", "scale_negative", "ARCH_COLORS"]
+
+ARCH_COLORS = {"nn": "tab:blue", "pqc1": "tab:orange", "pqc3": "tab:green"}
+
+
+def scale_negative(y, factor: float = 0.1):
+    """Multiply negative values by ``factor`` (the paper's display convention)."""
+    y = np.asarray(y, dtype=float)
+    return np.where(y < 0, y * factor, y)
+
+
+def save_figure(fig: plt.Figure, out_dir: str | Path, name: str) -> list[Path]:
+    """Write ``<out_dir>/<name>.png`` (150 dpi) and ``.pdf``; returns both paths."""
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    paths = [out_dir / f"{name}.png", out_dir / f"{name}.pdf"]
+    fig.savefig(paths[0], dpi=150, bbox_inches="tight")
+    fig.savefig(paths[1], bbox_inches="tight")
+    return paths
+
+
+def _archs(df: pd.DataFrame) -> list[str]:
+    present = list(dict.fromkeys(df["arch"]))
+    return [a for a in ARCH_ORDER if a in present] + [a for a in present if a not in ARCH_ORDER]
+
+
+def plot_box(runs: pd.DataFrame, envs: Sequence[str] | None = None) -> plt.Figure:
+    """Figure box: distribution over seeds of training steps for every configuration."""
+    r = runs[(runs["status"] == "complete") & runs["steps"].notna()]
+    if envs is None:
+        envs = [e for e in STATIC_ENVS if e in set(r["env"])] or list(dict.fromkeys(r["env"]))
+    archs = _archs(r) if len(r) else ARCH_ORDER
+    fig, axes = plt.subplots(max(len(envs), 1), len(archs), squeeze=False, sharey=True,
+                             figsize=(4.2 * len(archs), 3.0 * max(len(envs), 1)))
+    ymax = float(r["max_iterations"].max()) if len(r) and r["max_iterations"].notna().any() else None
+    for i, env in enumerate(envs):
+        for j, arch in enumerate(archs):
+            ax = axes[i, j]
+            g = r[(r["env"] == env) & (r["arch"] == arch)]
+            cfgs = order_configs(g.drop_duplicates("size_label")[["env", "arch", "size_label", "params"]])
+            data = [g.loc[g["size_label"] == s, "steps"].to_numpy() for s in cfgs["size_label"]]
+            if data:
+                ax.boxplot(data, tick_labels=[str(s).replace("L=", "") for s in cfgs["size_label"]],
+                           patch_artist=True, boxprops={"facecolor": ARCH_COLORS.get(arch, "grey"), "alpha": 0.5},
+                           medianprops={"color": "black"}, flierprops={"markersize": 3})
+                ax.tick_params(axis="x", labelrotation=45, labelsize=7)
+            else:
+                ax.text(0.5, 0.5, "no runs", ha="center", va="center", transform=ax.transAxes)
+                ax.set_xticks([])
+            if ymax:
+                ax.set_ylim(0, ymax * 1.05)
+            if i == 0:
+                ax.set_title(ARCH_LABELS.get(arch, arch))
+            if j == 0:
+                ax.set_ylabel(f"{env}\ntraining steps")
+            if i == len(envs) - 1:
+                ax.set_xlabel("units (u1;u2)" if arch == "nn" else "layers L")
+            ax.grid(axis="y", alpha=0.3)
+    fig.tight_layout()
+    return fig
+
+
+def _band(ax, band: pd.DataFrame, label: str, color: str, scale: float, lower: float | None = None) -> None:
+    x = band["step"].to_numpy(float)
+    ax.plot(x, scale_negative(band["mean"], scale), color=color, label=label, lw=1.2)
+    if band["lo"].notna().any():
+        lo = scale_negative(band["lo"], scale)
+        if lower is not None:
+            lo = np.maximum(lo, lower)
+        ax.fill_between(x, lo, scale_negative(band["hi"], scale), color=color, alpha=0.25, lw=0)
+
+
+def plot_best(evals: pd.DataFrame, stats: pd.DataFrame, negative_scale: float = 0.1,
+              confidence: float = 0.95, thresholds: dict[str, float] | None = None) -> plt.Figure:
+    """Figure best_20: mean eval reward and band of each architecture's best configuration.
+
+    ``stats`` is :func:`.statistics.step_statistics` output (it defines "best");
+    ``thresholds`` (world -> solved threshold) draws a dashed line where given.
+    """
+    best = best_configurations(stats) if len(stats) else stats
+    envs = [e for e in STATIC_ENVS if len(best) and e in set(best["env"])]
+    fig, axes = plt.subplots(1, max(len(envs), 1), squeeze=False, figsize=(5 * max(len(envs), 1), 3.6))
+    for j, env in enumerate(envs):
+        ax = axes[0, j]
+        bw = best[best["env"] == env]
+        sel = [evals[(evals["env"] == env) & (evals["arch"] == b["arch"]) & (evals["size_label"] == b["size_label"])]
+               for _, b in bw.iterrows()]
+        grid = sorted(set().union(*[set(e["step"]) for e in sel])) if sel else None  # pad to a common length
+        for (_, b), ev in zip(bw.iterrows(), sel):
+            band = curve_band(ev, "reward_mean", confidence, grid=grid)
+            label = f"{ARCH_LABELS.get(b['arch'], b['arch'])} {b['size_label']} (n={int(b['n_runs'])})"
+            _band(ax, band, label, ARCH_COLORS.get(b["arch"], "grey"), negative_scale)
+        if thresholds and env in thresholds and thresholds[env] is not None and not pd.isna(thresholds[env]):
+            ax.axhline(thresholds[env], color="k", ls="--", lw=0.8, label="threshold")
+        ax.set_title(env)
+        ax.set_xlabel("training steps")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7, loc="lower right")
+    if not envs:
+        axes[0, 0].text(0.5, 0.5, "no static-world runs", ha="center", va="center",
+                        transform=axes[0, 0].transAxes)
+    ylabel = "mean eval reward" + (f" (negatives x{negative_scale:g})" if negative_scale != 1 else "")
+    axes[0, 0].set_ylabel(ylabel)
+    fig.tight_layout()
+    return fig
+
+
+def plot_dynamic(evals: pd.DataFrame, env: str = "dynamic", negative_scale: float = 0.1,
+                 confidence: float = 0.95) -> plt.Figure:
+    """Figure dyn_res: eval reward (left) and number of goals reached (right) over training."""
+    ev = evals[evals["env"] == env] if len(evals) else evals
+    fig, axes = plt.subplots(1, 2, figsize=(11, 3.8))
+    if len(ev):
+        cfgs = order_configs(ev.drop_duplicates(["env", "arch", "size_label"])[["env", "arch", "size_label", "params"]])
+        for _, c in cfgs.iterrows():
+            g = ev[(ev["arch"] == c["arch"]) & (ev["size_label"] == c["size_label"])]
+            n = g["run_id"].nunique()
+            label = f"{ARCH_LABELS.get(c['arch'], c['arch'])} {c['size_label']} (n={n})"
+            color = ARCH_COLORS.get(c["arch"], "grey")
+            _band(axes[0], curve_band(g, "reward_mean", confidence), label, color, negative_scale)
+            _band(axes[1], curve_band(g, "goals", confidence), label, color, 1.0, lower=0.0)
+    else:
+        for ax in axes:
+            ax.text(0.5, 0.5, f"no {env} runs", ha="center", va="center", transform=ax.transAxes)
+    axes[0].set_ylabel("mean eval reward" + (f" (negatives x{negative_scale:g})" if negative_scale != 1 else ""))
+    axes[1].set_ylabel("eval episodes reaching the goal")
+    for ax in axes:
+        ax.set_xlabel("training steps")
+        ax.grid(alpha=0.3)
+        if len(ev):
+            ax.legend(fontsize=7, loc="upper left")
+    fig.tight_layout()
+    return fig

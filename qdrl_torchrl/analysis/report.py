@@ -1,0 +1,137 @@
+"""All tables and figures of a sweep, from its logs alone, written to one output directory.
+
+Layout written by :func:`build_report` (``out``)::
+
+    report.md                 index: what was loaded/skipped, every table, links to figures
+    runs.csv, evals.csv       the tidy DataFrames (one row per run / per run and eval step)
+    skipped.csv               run directories left out, with the reason
+    tables/<name>.md, .tex    res3 res4 res5 (+ _vs_paper), scaling (+ _vs_paper),
+                              dyn_stats (+ _vs_paper), wallclock -- those the sweep has data for
+    figures/<name>.png, .pdf  box, best_20, dyn_res
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import matplotlib.pyplot as plt
+import pandas as pd
+
+from . import figures, statistics, tables
+from .loading import STATIC_ENVS, SweepData, load_sweep
+
+__all__ = ["EmptySweepError", "Report", "build_tables", "build_report"]
+
+
+class EmptySweepError(RuntimeError):
+    """No usable run under the sweep root (the message says what was found instead)."""
+
+
+@dataclass
+class Report:
+    out: Path
+    data: SweepData
+    tables: dict[str, tables.Table] = field(default_factory=dict)
+    files: list[Path] = field(default_factory=list)
+
+    def describe(self) -> str:
+        return (f"{self.data.describe()}; wrote {len(self.tables)} tables and "
+                f"{sum(p.suffix == '.png' for p in self.files)} figures to {self.out}")
+
+
+def build_tables(data: SweepData) -> dict[str, tables.Table]:
+    """Every table the sweep has data for, keyed by name (see the module docstring)."""
+    runs, evals = data.runs, data.evals
+    out: dict[str, tables.Table] = {}
+    stats = statistics.step_statistics(runs)
+    for env in STATIC_ENVS:
+        if len(stats) and (stats["env"] == env).any():
+            t = tables.results_table(stats, env)
+            out[t.name] = t
+            c = tables.results_comparison_table(stats, env)
+            out[c.name] = c
+    if len(stats) and stats["env"].isin(STATIC_ENVS).any():
+        sc = statistics.scaling_statistics(stats)
+        out["scaling"] = tables.scaling_table(sc)
+        out["scaling_vs_paper"] = tables.scaling_comparison_table(sc)
+    dyn = statistics.dynamic_statistics(evals)
+    if len(dyn):
+        out["dyn_stats"] = tables.dyn_stats_table(dyn)
+        out["dyn_stats_vs_paper"] = tables.dyn_stats_comparison_table(dyn)
+    wc = statistics.wallclock_statistics(runs)
+    if len(wc):
+        out["wallclock"] = tables.wallclock_table(wc)
+    return out
+
+
+def _thresholds(runs: pd.DataFrame) -> dict[str, float]:
+    t = runs.dropna(subset=["solved_threshold"]).groupby("env")["solved_threshold"].first()
+    return t.to_dict()
+
+
+def build_report(sweep_root: str | Path, out: str | Path, include_incomplete: bool = False) -> Report:
+    """Load ``sweep_root``, write every table (Markdown + LaTeX) and figure (PNG + PDF) to ``out``.
+
+    Raises :class:`EmptySweepError` when no usable run is found (with counts of what was
+    skipped and why), ``FileNotFoundError`` when ``sweep_root`` is not a directory.
+    """
+    root = Path(sweep_root)
+    data = load_sweep(root, include_incomplete=include_incomplete)
+    if data.runs.empty:
+        msg = f"no usable runs under {root}: {data.describe()}."
+        if data.n_skipped:
+            reasons = "; ".join(f"{r.run_id}: {r.reason}" for r in data.skipped.head(5).itertuples())
+            msg += f" First skipped: {reasons}"
+        else:
+            msg += (" Expected run directories (containing summary.json, meta.json or config.yaml) "
+                    "at any depth below it.")
+        raise EmptySweepError(msg)
+    out = Path(out)
+    (out / "tables").mkdir(parents=True, exist_ok=True)
+    rep = Report(out=out, data=data)
+    files = rep.files
+
+    data.runs.to_csv(out / "runs.csv", index=False)
+    data.evals.to_csv(out / "evals.csv", index=False)
+    data.skipped.to_csv(out / "skipped.csv", index=False)
+    files += [out / "runs.csv", out / "evals.csv", out / "skipped.csv"]
+
+    rep.tables = build_tables(data)
+    for name, t in rep.tables.items():
+        for ext, text in (("md", t.to_markdown()), ("tex", t.to_latex())):
+            p = out / "tables" / f"{name}.{ext}"
+            p.write_text(text)
+            files.append(p)
+
+    fig_dir = out / "figures"
+    stats = statistics.step_statistics(data.runs)
+    made: list[str] = []
+    if len(stats):
+        for name, fig in (("box", figures.plot_box(data.runs)),
+                          ("best_20", figures.plot_best(data.evals, stats, thresholds=_thresholds(data.runs)))):
+            files += figures.save_figure(fig, fig_dir, name)
+            plt.close(fig)
+            made.append(name)
+    if len(data.evals) and (data.evals["env"] == "dynamic").any():
+        fig = figures.plot_dynamic(data.evals)
+        files += figures.save_figure(fig, fig_dir, "dyn_res")
+        plt.close(fig)
+        made.append("dyn_res")
+
+    lines = [f"# Sweep report: {root}", "", data.describe() + ".", ""]
+    if data.n_skipped:
+        lines += ["## Skipped run directories", "", "| run | status | reason |", "|---|---|---|"]
+        lines += [f"| {r.run_id} | {r.status} | {r.reason} |" for r in data.skipped.itertuples()]
+        lines.append("")
+    lines += ["## Tables", ""]
+    for name, t in rep.tables.items():
+        lines += [t.to_markdown(), f"([LaTeX](tables/{name}.tex))", ""]
+    if made:
+        lines += ["## Figures", ""]
+        lines += [f"![{n}](figures/{n}.png) ([PDF](figures/{n}.pdf))" for n in made]
+        lines.append("")
+    lines += ["Bands: mean over seeds +/- Student-t 95% interval; runs that stopped early are "
+              "carried forward at their last evaluation. Negative rewards drawn x0.1 (as in the paper)."]
+    (out / "report.md").write_text("\n".join(lines) + "\n")
+    files.append(out / "report.md")
+    return rep

@@ -1,0 +1,312 @@
+"""Statistics of a sweep, computed from the DataFrames of :mod:`qdrl_torchrl.analysis.loading`.
+
+Conventions (the paper's, see ``docs/ANALYSIS.md``):
+
+* **Training steps** of a static run: the iteration of the first evaluation whose mean reward
+  exceeds the world's threshold; a run that never solves counts as ``max_iterations`` (50,000)
+  (column ``steps`` of the runs table).
+* **Std** of training steps: population std (``ddof=0``) by default, as in the paper's Tables
+  res3-res5 (see :mod:`.paper_results` for how this was established).
+* **Success**: a configuration succeeds when at least 75 % of its runs solve (15 of 20).
+* **Best configuration** of an architecture in a world: the lowest mean training steps (ties:
+  fewer parameters).
+* **Curves**: a run that stopped early (solved) is carried forward at its last evaluation value up
+  to the last evaluation step of its configuration (the paper padded its curves the same way).
+  The 95 % band is the Student-t interval of the mean over seeds at each evaluation step:
+  ``mean +/- t_{0.975, n-1} * std(ddof=1) / sqrt(n)``; no band where n < 2.
+"""
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+import pandas as pd
+
+from .loading import ARCH_LABELS, ARCH_ORDER, ENV_ORDER, STATIC_ENVS
+from .paper_results import SCALING_CONFIGS
+
+__all__ = [
+    "CONFIG_KEYS",
+    "t_quantile",
+    "mean_ci",
+    "step_statistics",
+    "best_configurations",
+    "scaling_statistics",
+    "carry_forward",
+    "curve_band",
+    "dynamic_statistics",
+    "wallclock_statistics",
+    "order_configs",
+]
+
+CONFIG_KEYS = ["env", "arch", "size_label"]
+
+# Two-sided 95 % Student-t quantiles t_{0.975, df}, df = 1..30 (standard tables).
+_T975 = [
+    12.706205, 4.302653, 3.182446, 2.776445, 2.570582, 2.446912, 2.364624, 2.306004, 2.262157,
+    2.228139, 2.200985, 2.178813, 2.160369, 2.144787, 2.131450, 2.119905, 2.109816, 2.100922,
+    2.093024, 2.085963, 2.079614, 2.073873, 2.068658, 2.063899, 2.059539, 2.055529, 2.051831,
+    2.048407, 2.045230, 2.042272,
+]
+
+
+def _norm_ppf(p: float) -> float:
+    """Standard normal quantile (Acklam's rational approximation, |error| < 1.2e-9)."""
+    a = [-3.969683028665376e01, 2.209460984245205e02, -2.759285104469687e02,
+         1.383577518672690e02, -3.066479806614716e01, 2.506628277459239e00]
+    b = [-5.447609879822406e01, 1.615858368580409e02, -1.556989798598866e02,
+         6.680131188771972e01, -1.328068155288572e01]
+    c = [-7.784894002430293e-03, -3.223964580411365e-01, -2.400758277161838e00,
+         -2.549732539343734e00, 4.374664141464968e00, 2.938163982698783e00]
+    d = [7.784695709041462e-03, 3.224671290700398e-01, 2.445134137142996e00, 3.754408661907416e00]
+    if p < 0.02425:
+        q = math.sqrt(-2 * math.log(p))
+        return (((((c[0] * q + c[1]) * q + c[2]) * q + c[3]) * q + c[4]) * q + c[5]) / (
+            (((d[0] * q + d[1]) * q + d[2]) * q + d[3]) * q + 1)
+    if p > 1 - 0.02425:
+        return -_norm_ppf(1 - p)
+    q = p - 0.5
+    r = q * q
+    return (((((a[0] * r + a[1]) * r + a[2]) * r + a[3]) * r + a[4]) * r + a[5]) * q / (
+        ((((b[0] * r + b[1]) * r + b[2]) * r + b[3]) * r + b[4]) * r + 1)
+
+
+def t_quantile(df: float, confidence: float = 0.95) -> float:
+    """Two-sided Student-t critical value t_{(1+confidence)/2, df}.
+
+    Uses scipy when installed; otherwise an exact table for 95 % and df <= 30 and the
+    Cornish-Fisher expansion (error < 1e-4 for df > 30, < 1e-2 for df >= 3) elsewhere.
+
+    >>> round(t_quantile(19), 4)
+    2.093
+    """
+    if df < 1:
+        return math.nan
+    try:  # pragma: no cover - depends on the environment
+        from scipy import stats as _st
+
+        return float(_st.t.ppf(0.5 + confidence / 2, df))
+    except ImportError:
+        pass
+    if abs(confidence - 0.95) < 1e-12 and df <= 30 and float(df).is_integer():
+        return _T975[int(df) - 1]
+    z = _norm_ppf(0.5 + confidence / 2)
+    g1 = (z**3 + z) / 4
+    g2 = (5 * z**5 + 16 * z**3 + 3 * z) / 96
+    g3 = (3 * z**7 + 19 * z**5 + 17 * z**3 - 15 * z) / 384
+    g4 = (79 * z**9 + 776 * z**7 + 1482 * z**5 - 1920 * z**3 - 945 * z) / 92160
+    return z + g1 / df + g2 / df**2 + g3 / df**3 + g4 / df**4
+
+
+def mean_ci(values: Sequence[float] | np.ndarray, confidence: float = 0.95) -> tuple[float, float, float]:
+    """(mean, lower, upper) of the Student-t confidence interval of the mean; NaN bounds if n < 2."""
+    x = np.asarray(values, dtype=float)
+    x = x[~np.isnan(x)]
+    n = len(x)
+    if n == 0:
+        return math.nan, math.nan, math.nan
+    m = float(x.mean())
+    if n < 2:
+        return m, math.nan, math.nan
+    half = t_quantile(n - 1, confidence) * float(x.std(ddof=1)) / math.sqrt(n)
+    return m, m - half, m + half
+
+
+def _size_key(arch: str, params: float, size_label: str) -> float:
+    if arch == "nn":
+        return params if not pd.isna(params) else math.inf
+    try:
+        return float(str(size_label).split("=")[1])
+    except (IndexError, ValueError):
+        return params if not pd.isna(params) else math.inf
+
+
+def order_configs(df: pd.DataFrame) -> pd.DataFrame:
+    """Sort rows by world, architecture and size (NN by parameter count, PQC by L)."""
+    if df.empty:
+        return df
+    key = pd.DataFrame(index=df.index)
+    key["e"] = df["env"].map(lambda e: ENV_ORDER.index(e) if e in ENV_ORDER else 99) if "env" in df else 0
+    key["a"] = df["arch"].map(lambda a: ARCH_ORDER.index(a) if a in ARCH_ORDER else 99)
+    params = df["params"] if "params" in df else pd.Series(math.nan, index=df.index)
+    key["s"] = [_size_key(a, p, s) for a, p, s in zip(df["arch"], params, df["size_label"])]
+    return df.loc[key.sort_values(["e", "a", "s"], kind="stable").index].reset_index(drop=True)
+
+
+def step_statistics(runs: pd.DataFrame, ddof: int = 0, success_fraction: float = 0.75) -> pd.DataFrame:
+    """Training-step statistics per configuration (Tables res3-res5).
+
+    Uses complete runs with a finite ``steps`` (static worlds). Columns: env, arch, arch_label,
+    size_label, params, n_runs, n_solved, solved_frac, success (n_solved >= success_fraction *
+    n_runs), mean, median, min, max, std (with ``ddof``).
+    """
+    cols = ["env", "arch", "arch_label", "size_label", "params", "n_runs", "n_solved",
+            "solved_frac", "success", "mean", "median", "min", "max", "std"]
+    if runs.empty:
+        return pd.DataFrame(columns=cols)
+    r = runs[(runs["status"] == "complete") & runs["steps"].notna()]
+    if r.empty:
+        return pd.DataFrame(columns=cols)
+    rows = []
+    for (env, arch, size), g in r.groupby(CONFIG_KEYS, sort=False):
+        x = g["steps"].to_numpy(float)
+        n = len(x)
+        n_solved = int(g["solved"].astype(bool).sum())
+        rows.append({
+            "env": env, "arch": arch, "arch_label": ARCH_LABELS.get(arch, arch), "size_label": size,
+            "params": g["params"].iloc[0], "n_runs": n, "n_solved": n_solved,
+            "solved_frac": n_solved / n, "success": n_solved >= success_fraction * n - 1e-9,
+            "mean": x.mean(), "median": float(np.median(x)), "min": x.min(), "max": x.max(),
+            "std": float(x.std(ddof=ddof)) if n > ddof else math.nan,
+        })
+    return order_configs(pd.DataFrame(rows, columns=cols))
+
+
+def best_configurations(stats: pd.DataFrame) -> pd.DataFrame:
+    """The best configuration per (env, arch): the lowest mean training steps, ties by fewer params."""
+    if stats.empty:
+        return stats.copy()
+    s = stats.sort_values(["mean", "params"], kind="stable")
+    best = s.groupby(["env", "arch"], sort=False).head(1)
+    return order_configs(best)
+
+
+def scaling_statistics(stats: pd.DataFrame, configs: Sequence[tuple[str, str]] = SCALING_CONFIGS,
+                       envs: Sequence[str] = STATIC_ENVS) -> pd.DataFrame:
+    """Table scaling: mean and std of training steps of selected configurations in each world.
+
+    One row per (arch, size_label) of ``configs`` (default: the paper's 8), columns arch,
+    arch_label, size_label, params, then ``<env>_mean``, ``<env>_std``, ``<env>_n_solved``,
+    ``<env>_n_runs`` for each world (NaN where the sweep has no such runs).
+    """
+    rows = []
+    idx = stats.set_index(["env", "arch", "size_label"]) if not stats.empty else None
+    for arch, size in configs:
+        row: dict = {"arch": arch, "arch_label": ARCH_LABELS.get(arch, arch), "size_label": size,
+                     "params": math.nan}
+        for env in envs:
+            key = (env, arch, size)
+            if idx is not None and key in idx.index:
+                st = idx.loc[key]
+                row["params"] = st["params"] if pd.isna(row["params"]) else row["params"]
+                for c in ("mean", "std", "n_solved", "n_runs"):
+                    row[f"{env}_{c}"] = st[c]
+            else:
+                for c in ("mean", "std", "n_solved", "n_runs"):
+                    row[f"{env}_{c}"] = math.nan
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def carry_forward(evals: pd.DataFrame, value: str = "reward_mean",
+                  by: Sequence[str] = CONFIG_KEYS, grid: Sequence[int] | None = None) -> pd.DataFrame:
+    """Curves per group on a common step grid, runs that ended early carried forward.
+
+    For each group of ``by``, the grid is the union of the group's evaluation steps (and of
+    ``grid`` when given, e.g. to pad several configurations to the same length); a run that
+    ended early keeps its last value up to the grid's last step (steps before a run's first
+    evaluation stay NaN). Returns a long DataFrame: by..., step, run_id, value.
+    """
+    out = []
+    if evals.empty:
+        return pd.DataFrame(columns=[*by, "step", "run_id", value])
+    for key, g in evals.groupby(list(by), sort=False):
+        wide = g.pivot_table(index="step", columns="run_id", values=value, aggfunc="last", dropna=False)
+        if grid is not None:
+            wide = wide.reindex(wide.index.union(pd.Index(grid, dtype=wide.index.dtype)).rename("step"))
+        wide = wide.sort_index().ffill()
+        long = wide.stack(future_stack=True).rename(value).reset_index()
+        key = key if isinstance(key, tuple) else (key,)
+        for k, v in zip(by, key):
+            long[k] = v
+        out.append(long)
+    df = pd.concat(out, ignore_index=True)
+    return df[[*by, "step", "run_id", value]]
+
+
+def curve_band(evals: pd.DataFrame, value: str = "reward_mean", confidence: float = 0.95,
+               by: Sequence[str] = CONFIG_KEYS, carry: bool = True,
+               grid: Sequence[int] | None = None) -> pd.DataFrame:
+    """Mean curve over seeds with a Student-t confidence band at every evaluation step.
+
+    Columns: by..., arch_label, step, n, mean, std (ddof=1), lo, hi. With ``carry`` (default),
+    runs that stopped early are carried forward (see :func:`carry_forward`); without it, each
+    step uses only the runs evaluated there. ``grid``: extra steps to pad to (see carry_forward).
+    """
+    cols = [*by, "arch_label", "step", "n", "mean", "std", "lo", "hi"]
+    if evals.empty:
+        return pd.DataFrame(columns=cols)
+    long = carry_forward(evals, value, by, grid) if carry else evals[[*by, "step", "run_id", value]]
+    long = long.dropna(subset=[value])
+    grp = long.groupby([*by, "step"], sort=False)[value]
+    res = grp.agg(n="count", mean="mean", std=lambda x: x.std(ddof=1)).reset_index()
+    tq = res["n"].map(lambda n: t_quantile(n - 1, confidence) if n >= 2 else math.nan)
+    half = tq * res["std"] / np.sqrt(res["n"])
+    res["lo"] = res["mean"] - half
+    res["hi"] = res["mean"] + half
+    res["arch_label"] = res["arch"].map(lambda a: ARCH_LABELS.get(a, a)) if "arch" in res else None
+    return res.sort_values([*by, "step"]).reset_index(drop=True)[cols]
+
+
+def dynamic_statistics(evals: pd.DataFrame, env: str = "dynamic", ddof: int = 0) -> pd.DataFrame:
+    """Table dyn_stats: for each configuration of ``env``, the evaluation step at which the mean
+    (over seeds) eval reward is highest, and the mean and std over seeds of the eval reward and of
+    the number of goals reached at that step.
+
+    Only steps at which every seed of the configuration was evaluated count. ``ddof`` of the stds
+    (the paper does not say; 0 as in its other tables). Columns: env, arch, arch_label,
+    size_label, params, n_runs, best_step, reward_mean, reward_std, goals_mean, goals_std,
+    final_step, final_reward_mean, final_goals_mean.
+    """
+    cols = ["env", "arch", "arch_label", "size_label", "params", "n_runs", "best_step",
+            "reward_mean", "reward_std", "goals_mean", "goals_std", "final_step",
+            "final_reward_mean", "final_goals_mean"]
+    ev = evals[evals["env"] == env] if not evals.empty else evals
+    if ev.empty:
+        return pd.DataFrame(columns=cols)
+    rows = []
+    for (e, arch, size), g in ev.groupby(CONFIG_KEYS, sort=False):
+        rw = g.pivot_table(index="step", columns="run_id", values="reward_mean", aggfunc="last")
+        gl = g.pivot_table(index="step", columns="run_id", values="goals", aggfunc="last",
+                           dropna=False).reindex(index=rw.index, columns=rw.columns)
+        n_runs = rw.shape[1]
+        full = rw.notna().sum(axis=1) == n_runs
+        rw_f = rw[full]
+        if rw_f.empty:
+            continue
+        m = rw_f.mean(axis=1)
+        best = m.idxmax()
+        last = rw_f.index.max()
+        rows.append({
+            "env": e, "arch": arch, "arch_label": ARCH_LABELS.get(arch, arch), "size_label": size,
+            "params": g["params"].iloc[0], "n_runs": n_runs, "best_step": int(best),
+            "reward_mean": float(rw.loc[best].mean()), "reward_std": float(rw.loc[best].std(ddof=ddof)),
+            "goals_mean": float(gl.loc[best].mean()), "goals_std": float(gl.loc[best].std(ddof=ddof)),
+            "final_step": int(last), "final_reward_mean": float(rw.loc[last].mean()),
+            "final_goals_mean": float(gl.loc[last].mean()),
+        })
+    return order_configs(pd.DataFrame(rows, columns=cols))
+
+
+def wallclock_statistics(runs: pd.DataFrame) -> pd.DataFrame:
+    """Wall-clock cost per configuration: seconds per 1,000 training iterations.
+
+    Columns: env, arch, arch_label, size_label, params, n_runs, s_per_1k (mean over runs),
+    s_per_1k_std (ddof=0), train_s_per_1k, eval_s_per_1k (means; NaN if not logged),
+    total_hours (sum of the runs' wall time).
+    """
+    cols = ["env", "arch", "arch_label", "size_label", "params", "n_runs", "s_per_1k",
+            "s_per_1k_std", "train_s_per_1k", "eval_s_per_1k", "total_hours"]
+    if runs.empty:
+        return pd.DataFrame(columns=cols)
+    rows = []
+    for (env, arch, size), g in runs.groupby(CONFIG_KEYS, sort=False):
+        rows.append({
+            "env": env, "arch": arch, "arch_label": ARCH_LABELS.get(arch, arch), "size_label": size,
+            "params": g["params"].iloc[0], "n_runs": len(g),
+            "s_per_1k": g["s_per_1k"].mean(), "s_per_1k_std": g["s_per_1k"].std(ddof=0),
+            "train_s_per_1k": g["train_s_per_1k"].mean(), "eval_s_per_1k": g["eval_s_per_1k"].mean(),
+            "total_hours": g["wall_time_s"].sum() / 3600.0,
+        })
+    return order_configs(pd.DataFrame(rows, columns=cols))

@@ -1,0 +1,319 @@
+"""Tables of the paper built from sweep statistics, rendered as Markdown and LaTeX.
+
+Every builder returns a :class:`Table`: the numbers (``data``, a DataFrame) plus their rendering
+(formatted cells, bold cells, a "Mark" column). ``Table.to_markdown()`` and ``Table.to_latex()``
+(booktabs) give the two text forms. Marks: ``best`` = lowest mean training steps of its
+architecture in that world; ``<75%`` = fewer than 75 % of runs solved (the paper's red rows).
+Bold = the best (lowest) value of a column within an architecture, as in the paper.
+"""
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import pandas as pd
+
+from . import paper_results as paper
+from .loading import ARCH_LABELS, STATIC_ENVS
+from .statistics import order_configs
+
+__all__ = [
+    "Table",
+    "results_table",
+    "results_comparison_table",
+    "scaling_table",
+    "scaling_comparison_table",
+    "dyn_stats_table",
+    "dyn_stats_comparison_table",
+    "wallclock_table",
+    "RES_TABLE_NAMES",
+]
+
+RES_TABLE_NAMES = {"3x3": "res3", "4x4": "res4", "5x5": "res5"}
+STEP_STATS = ["mean", "median", "min", "max", "std"]
+
+
+@dataclass
+class Table:
+    """A rendered table: ``headers`` (Markdown, LaTeX) per column, ``cells`` (strings), ``bold``
+    (same shape, bools), ``groups`` (group id per row: a rule is drawn between groups)."""
+
+    name: str
+    caption: str
+    headers: list[tuple[str, str]]
+    cells: list[list[str]]
+    bold: list[list[bool]]
+    groups: list[str]
+    data: pd.DataFrame
+    notes: list[str] = field(default_factory=list)
+
+    def to_markdown(self) -> str:
+        head = [h for h, _ in self.headers]
+        lines = [f"**Table {self.name}.** {self.caption}", "",
+                 "| " + " | ".join(head) + " |",
+                 "|" + "|".join("---" for _ in head) + "|"]
+        for row, b in zip(self.cells, self.bold):
+            cells = [f"**{c}**" if bb and c not in ("", "–") else c for c, bb in zip(row, b)]
+            lines.append("| " + " | ".join(cells) + " |")
+        if not self.cells:
+            lines.append("| " + " | ".join("–" for _ in head) + " |")
+        for n in self.notes:
+            lines += ["", n]
+        return "\n".join(lines) + "\n"
+
+    def to_latex(self) -> str:
+        ncol = len(self.headers)
+        out = ["\\begin{table}[ht]", "\\centering",
+               f"\\caption{{{_tex_escape(self.caption)}}}",
+               f"\\label{{tab:{self.name}}}",
+               "\\begin{tabular}{" + "l" * 2 + "r" * (ncol - 2) + "}",
+               "\\toprule",
+               " & ".join(t for _, t in self.headers) + " \\\\",
+               "\\midrule"]
+        prev = None
+        for row, b, g in zip(self.cells, self.bold, self.groups):
+            if prev is not None and g != prev:
+                out.append("\\midrule")
+            prev = g
+            cells = [_tex_escape(c) for c in row]
+            cells = [f"\\textbf{{{c}}}" if bb and c not in ("", "–") else c for c, bb in zip(cells, b)]
+            out.append(" & ".join(cells) + " \\\\")
+        out += ["\\bottomrule", "\\end{tabular}"]
+        for n in self.notes:
+            out.append(f"\\par\\smallskip\\footnotesize {_tex_escape(n)}")
+        out.append("\\end{table}")
+        return "\n".join(out) + "\n"
+
+
+def _tex_escape(s: str) -> str:
+    rep = {"\\": "\\textbackslash{}", "&": "\\&", "%": "\\%", "#": "\\#", "_": "\\_",
+           "–": "--", "≥": "$\\geq$", "±": "$\\pm$", "Δ": "$\\Delta$", "θ": "$\\theta$", "<": "$<$",
+           ">": "$>$", "~": "\\textasciitilde{}", "^": "\\textasciicircum{}", "$": "\\$"}
+    return "".join(rep.get(ch, ch) for ch in str(s))
+
+
+def _fmt_int(x) -> str:
+    if x is None or (isinstance(x, float) and math.isnan(x)) or pd.isna(x):
+        return "–"
+    return f"{int(round(float(x))):,}"
+
+
+def _fmt_float(x, nd: int = 2) -> str:
+    if x is None or pd.isna(x):
+        return "–"
+    return f"{float(x):,.{nd}f}"
+
+
+def _fmt_pct(ours, ref) -> str:
+    if pd.isna(ours) or pd.isna(ref) or ref == 0:
+        return "–"
+    return f"{100.0 * (float(ours) - float(ref)) / float(ref):+.0f}%"
+
+
+_CFG_HEADERS = [("Arch.", "Arch."), ("Config.", "Config."), ("\\|θ\\|", "$|\\theta|$")]
+
+
+def _cfg_cells(arch: str, size: str, params) -> list[str]:
+    return [ARCH_LABELS.get(arch, arch), size if arch == "nn" else str(size), _fmt_int(params)]
+
+
+def _best_mask(df: pd.DataFrame, cols: Sequence[str], group: str = "arch") -> pd.DataFrame:
+    """True where the value is the minimum of its column within its group."""
+    mask = pd.DataFrame(False, index=df.index, columns=list(cols))
+    for _, g in df.groupby(group, sort=False):
+        if len(g) < 2:  # nothing to compare with
+            continue
+        for c in cols:
+            v = pd.to_numeric(g[c], errors="coerce")
+            if v.notna().any():
+                mask.loc[v[v == v.min()].index, c] = True
+    return mask
+
+
+def _marks(stats: pd.DataFrame) -> pd.Series:
+    best = pd.Series(False, index=stats.index)
+    if not stats.empty:
+        s = stats.sort_values(["mean", "params"], kind="stable")
+        best.loc[s.groupby("arch", sort=False).head(1).index] = True
+    marks = []
+    for i, r in stats.iterrows():
+        m = []
+        if best[i]:
+            m.append("best")
+        if not bool(r["success"]):
+            m.append("<75%")
+        marks.append(", ".join(m))
+    return pd.Series(marks, index=stats.index, dtype=object)
+
+
+def results_table(stats: pd.DataFrame, env: str) -> Table:
+    """Table res3/res4/res5 for one static world from :func:`.statistics.step_statistics`."""
+    s = order_configs(stats[stats["env"] == env]) if not stats.empty else stats
+    name = RES_TABLE_NAMES.get(env, f"res_{env}")
+    headers = [*_CFG_HEADERS, ("Solved", "Solved"), ("Mean", "Mean"), ("Median", "Median"),
+               ("Min", "Min"), ("Max", "Max"), ("Std.", "Std."), ("Mark", "Mark")]
+    cells, bold, groups = [], [], []
+    if not s.empty:
+        mask = _best_mask(s, STEP_STATS)
+        marks = _marks(s)
+        for i, r in s.iterrows():
+            cells.append([*_cfg_cells(r["arch"], r["size_label"], r["params"]),
+                          f"{int(r['n_solved'])}/{int(r['n_runs'])}",
+                          *[_fmt_int(r[c]) for c in STEP_STATS], marks[i]])
+            bold.append([False] * 4 + [bool(mask.loc[i, c]) for c in STEP_STATS] + [False])
+            groups.append(r["arch"])
+    cap = (f"Training steps to solve the {env} world per configuration (unsolved runs count as "
+           "max_iterations; std over runs with ddof=0). Bold: best of its architecture per "
+           "column (of two or more); best: lowest mean of its architecture; <75%: fewer than 75% of runs solved.")
+    data = s.assign(mark=_marks(s).values) if not s.empty else s
+    return Table(name, cap, headers, cells, bold, groups, data)
+
+
+def results_comparison_table(stats: pd.DataFrame, env: str) -> Table:
+    """Ours beside the paper's Table res3/res4/res5 (configurations of either side; – where absent)."""
+    ours = stats[stats["env"] == env] if not stats.empty else stats
+    ref = paper.res_table(env) if env in paper.RES_TABLES else paper.res_table("3x3").iloc[0:0]
+    m = pd.merge(ours, ref, on=["env", "arch", "size_label"], how="outer", suffixes=("", "_paper"))
+    m["params"] = m["params"].fillna(m["params_paper"])
+    m = order_configs(m)
+    headers = [*_CFG_HEADERS, ("Solved", "Solved"), ("Solved (paper)", "Solved (paper)"),
+               ("Mean", "Mean"), ("Mean (paper)", "Mean (paper)"), ("ΔMean", "$\\Delta$Mean"),
+               ("Median", "Median"), ("Median (paper)", "Median (paper)"),
+               ("Min", "Min"), ("Min (paper)", "Min (paper)"),
+               ("Max", "Max"), ("Max (paper)", "Max (paper)"),
+               ("Std.", "Std."), ("Std. (paper)", "Std. (paper)")]
+    cells, groups = [], []
+    for _, r in m.iterrows():
+        solved = f"{int(r['n_solved'])}/{int(r['n_runs'])}" if not pd.isna(r.get("n_solved")) else "–"
+        solved_p = (f"{int(r['n_solved_paper'])}/{int(r['n_runs_paper'])}"
+                    if not pd.isna(r.get("n_solved_paper")) else "–")
+        row = [*_cfg_cells(r["arch"], r["size_label"], r["params"]), solved, solved_p,
+               _fmt_int(r.get("mean")), _fmt_int(r.get("mean_paper")),
+               _fmt_pct(r.get("mean"), r.get("mean_paper"))]
+        for c in ("median", "min", "max", "std"):
+            row += [_fmt_int(r.get(c)), _fmt_int(r.get(f"{c}_paper"))]
+        cells.append(row)
+        groups.append(r["arch"])
+    bold = [[False] * len(headers) for _ in cells]
+    name = RES_TABLE_NAMES.get(env, f"res_{env}") + "_vs_paper"
+    cap = (f"{env} world: this sweep beside the paper's Table {RES_TABLE_NAMES.get(env, '?')} "
+           "(20 seeds). ΔMean = (ours - paper) / paper.")
+    return Table(name, cap, headers, cells, bold, groups, m)
+
+
+def scaling_table(scaling: pd.DataFrame, envs: Sequence[str] = STATIC_ENVS) -> Table:
+    """Table scaling from :func:`.statistics.scaling_statistics`."""
+    headers = list(_CFG_HEADERS)
+    for e in envs:
+        headers += [(f"{e} Mean", f"{e} Mean"), (f"{e} Std.", f"{e} Std.")]
+    cells, groups = [], []
+    for _, r in scaling.iterrows():
+        row = _cfg_cells(r["arch"], r["size_label"], r["params"])
+        for e in envs:
+            row += [_fmt_int(r.get(f"{e}_mean")), _fmt_int(r.get(f"{e}_std"))]
+        cells.append(row)
+        groups.append(r["arch"])
+    bold = [[False] * len(headers) for _ in cells]
+    cap = ("Mean and std (ddof=0) of training steps of the paper's eight selected configurations "
+           "in the three static worlds (– where the sweep has no runs).")
+    return Table("scaling", cap, headers, cells, bold, groups, scaling)
+
+
+def scaling_comparison_table(scaling: pd.DataFrame, envs: Sequence[str] = STATIC_ENVS) -> Table:
+    """Table scaling beside the paper (paper values from Tables res3-res5, see paper_results)."""
+    ref = paper.res_table().set_index(["env", "arch", "size_label"])
+    headers = list(_CFG_HEADERS)
+    for e in envs:
+        headers += [(f"{e} Mean", f"{e} Mean"), (f"{e} Mean (paper)", f"{e} Mean (paper)"),
+                    (f"{e} Std.", f"{e} Std."), (f"{e} Std. (paper)", f"{e} Std. (paper)")]
+    cells, groups = [], []
+    data = scaling.copy()
+    for i, r in scaling.iterrows():
+        row = _cfg_cells(r["arch"], r["size_label"], r["params"])
+        for e in envs:
+            key = (e, r["arch"], r["size_label"])
+            pm = ref.loc[key, "mean"] if key in ref.index else math.nan
+            ps = ref.loc[key, "std"] if key in ref.index else math.nan
+            data.loc[i, f"{e}_mean_paper"] = pm
+            data.loc[i, f"{e}_std_paper"] = ps
+            row += [_fmt_int(r.get(f"{e}_mean")), _fmt_int(pm), _fmt_int(r.get(f"{e}_std")), _fmt_int(ps)]
+        if pd.isna(r["params"]):
+            p = [ref.loc[(e, r["arch"], r["size_label"]), "params"] for e in envs
+                 if (e, r["arch"], r["size_label"]) in ref.index]
+            row[2] = _fmt_int(p[0]) if p else "–"
+        cells.append(row)
+        groups.append(r["arch"])
+    bold = [[False] * len(headers) for _ in cells]
+    cap = ("Table scaling beside the paper. Paper values are taken from its Tables res3-res5: its "
+           "printed Table scaling uses ddof=1 std for the NN rows and has a typo (25,757 for "
+           "PQC-3 L=24 in 5x5; res5 gives 27,575).")
+    return Table("scaling_vs_paper", cap, headers, cells, bold, groups, data)
+
+
+def dyn_stats_table(dyn: pd.DataFrame) -> Table:
+    """Table dyn_stats from :func:`.statistics.dynamic_statistics`."""
+    headers = [*_CFG_HEADERS, ("Seeds", "Seeds"), ("Steps", "Steps"), ("Reward mean", "Reward mean"),
+               ("Reward std.", "Reward std."), ("Solved mean", "Solved mean"), ("Solved std.", "Solved std."),
+               ("Final reward", "Final reward"), ("Final solved", "Final solved")]
+    cells, groups = [], []
+    for _, r in dyn.iterrows():
+        cells.append([*_cfg_cells(r["arch"], r["size_label"], r["params"]), str(int(r["n_runs"])),
+                      _fmt_int(r["best_step"]), _fmt_float(r["reward_mean"]), _fmt_float(r["reward_std"]),
+                      _fmt_float(r["goals_mean"]), _fmt_float(r["goals_std"]),
+                      _fmt_float(r["final_reward_mean"]), _fmt_float(r["final_goals_mean"])])
+        groups.append(r["arch"])
+    bold = [[False] * len(headers) for _ in cells]
+    cap = ("Dynamic world: the evaluation step with the highest mean (over seeds) eval reward, and "
+           "the mean and std (ddof=0, over seeds) of the eval reward and of the number of eval "
+           "episodes that reached the goal at that step; final = last evaluation.")
+    return Table("dyn_stats", cap, headers, cells, bold, groups, dyn)
+
+
+def dyn_stats_comparison_table(dyn: pd.DataFrame) -> Table:
+    """Table dyn_stats beside the paper's (matched by architecture)."""
+    ref = paper.dyn_stats_table()
+    m = pd.merge(dyn, ref, on="arch", how="outer", suffixes=("", "_paper"))
+    m["size_label"] = m["size_label"].fillna(m["size_label_paper"])
+    m["params"] = m["params"].fillna(m["params_paper"])
+    m = order_configs(m)
+    headers = [*_CFG_HEADERS, ("Config. (paper)", "Config. (paper)"),
+               ("Steps", "Steps"), ("Steps (paper)", "Steps (paper)"),
+               ("Reward mean", "Reward mean"), ("Reward mean (paper)", "Reward mean (paper)"),
+               ("Reward std.", "Reward std."), ("Reward std. (paper)", "Reward std. (paper)"),
+               ("Solved mean", "Solved mean"), ("Solved mean (paper)", "Solved mean (paper)"),
+               ("Solved std.", "Solved std."), ("Solved std. (paper)", "Solved std. (paper)")]
+    cells, groups = [], []
+    for _, r in m.iterrows():
+        cells.append([*_cfg_cells(r["arch"], r["size_label"], r["params"]),
+                      str(r["size_label_paper"]) if not pd.isna(r.get("size_label_paper")) else "–",
+                      _fmt_int(r.get("best_step")), _fmt_int(r.get("best_step_paper")),
+                      _fmt_float(r.get("reward_mean")), _fmt_float(r.get("reward_mean_paper")),
+                      _fmt_float(r.get("reward_std")), _fmt_float(r.get("reward_std_paper")),
+                      _fmt_float(r.get("goals_mean")), _fmt_float(r.get("goals_mean_paper")),
+                      _fmt_float(r.get("goals_std")), _fmt_float(r.get("goals_std_paper"))])
+        groups.append(r["arch"])
+    bold = [[False] * len(headers) for _ in cells]
+    cap = "Dynamic world beside the paper's Table dyn_stats (10 seeds, 100,000 iterations)."
+    return Table("dyn_stats_vs_paper", cap, headers, cells, bold, groups, m)
+
+
+def wallclock_table(wc: pd.DataFrame) -> Table:
+    """Wall-clock seconds per 1,000 training iterations, beside the paper's where it gives one."""
+    headers = [("World", "World"), *_CFG_HEADERS, ("Runs", "Runs"), ("s / 1k steps", "s / 1k steps"),
+               ("Std.", "Std."), ("train s / 1k", "train s / 1k"), ("eval s / 1k", "eval s / 1k"),
+               ("Total h", "Total h"), ("Paper s / 1k", "Paper s / 1k")]
+    cells, groups = [], []
+    data = wc.copy()
+    data["paper_s_per_1k"] = [paper.paper_wallclock(e, a, s)
+                              for e, a, s in zip(wc["env"], wc["arch"], wc["size_label"])] if len(wc) else []
+    for _, r in data.iterrows():
+        cells.append([str(r["env"]), *_cfg_cells(r["arch"], r["size_label"], r["params"]),
+                      str(int(r["n_runs"])), _fmt_float(r["s_per_1k"], 1), _fmt_float(r["s_per_1k_std"], 1),
+                      _fmt_float(r["train_s_per_1k"], 1), _fmt_float(r["eval_s_per_1k"], 1),
+                      _fmt_float(r["total_hours"], 2), _fmt_float(r["paper_s_per_1k"], 0)])
+        groups.append(str(r["env"]))
+    bold = [[False] * len(headers) for _ in cells]
+    cap = ("Wall-clock seconds per 1,000 training iterations (whole run incl. evaluation; train = "
+           "env + learn phases), mean over runs. Paper: Threadripper 3975WX + RTX A6000, TFQ.")
+    return Table("wallclock", cap, headers, cells, bold, groups, data)

@@ -1,0 +1,103 @@
+"""Evaluate a run's checkpoint with the greedy policy: ``python -m qdrl_torchrl.evaluate run_dir=...``.
+
+Options (``key=value``): ``run_dir`` (required), ``episodes`` (default: the run's protocol),
+``seed`` (evaluation seed, default 0), ``out`` (a PNG of one greedy trajectory; Turtlebot
+worlds only). Prints the mean and std of the total reward and how many episodes reached the goal.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import torch
+from omegaconf import OmegaConf
+from tensordict import TensorDict
+
+from qdrl_torchrl.config_checks import ConfigError
+
+KEYS = ("run_dir", "episodes", "seed", "out")
+
+
+def parse_args(argv: list[str]) -> dict:
+    opts = {}
+    for arg in argv:
+        key, sep, value = arg.partition("=")
+        if not sep or key not in KEYS:
+            raise ConfigError(f"unknown argument {arg!r}; expected key=value with key one of {', '.join(KEYS)}")
+        opts[key] = value
+    if "run_dir" not in opts:
+        raise ConfigError("missing run_dir=...; expected the directory of a run (it holds checkpoint.pt)")
+    run_dir = Path(opts["run_dir"])
+    if not (run_dir / "checkpoint.pt").is_file() or not (run_dir / "config.yaml").is_file():
+        raise ConfigError(f"run_dir={run_dir} holds no checkpoint.pt and config.yaml; expected a run directory")
+    for key in ("episodes", "seed"):
+        if key in opts:
+            try:
+                opts[key] = int(opts[key])
+            except ValueError:
+                raise ConfigError(f"{key}={opts[key]} is not allowed; expected an integer") from None
+    return opts
+
+
+def greedy_actions(actor, env, seed: int, max_steps: int) -> list[int]:
+    """One greedy episode in a plain gymnasium env, from ``reset(seed=seed)``."""
+    obs, _ = env.reset(seed=seed)
+    actions = []
+    with torch.no_grad():
+        for _ in range(max_steps):
+            td = actor(TensorDict({"observation": torch.as_tensor(obs)}, batch_size=[]))
+            action = int(td["action"])
+            actions.append(action)
+            obs, _, terminated, truncated, _ = env.step(action)
+            if terminated or truncated:
+                break
+    return actions
+
+
+def main(argv: list[str] | None = None) -> dict:
+    from qdrl_torchrl.train import settings_from_config
+    from qdrl_torchrl.training.checkpoint import load_checkpoint
+    from qdrl_torchrl.training.environments import make_env, make_eval_env, make_gym_env
+    from qdrl_torchrl.training.evaluation import eval_mode, evaluate
+    from qdrl_torchrl.training.loop import build_agent
+
+    try:
+        opts = parse_args(sys.argv[1:] if argv is None else argv)
+    except ConfigError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        sys.exit(2)
+    run_dir = Path(opts["run_dir"])
+    cfg = OmegaConf.load(run_dir / "config.yaml")
+    torch.set_num_threads(cfg.torch_threads)
+    s = settings_from_config(cfg, seed=cfg.seed)
+    env = make_env(s.kind, s.gym_id, max_episode_steps=s.max_episode_steps, progress_margin=s.progress_margin)
+    agent = build_agent(s, env)
+    env.close()
+    agent.loss_module.load_state_dict(load_checkpoint(run_dir / "checkpoint.pt")["loss_module"])
+    episodes = opts.get("episodes", s.eval_episodes)
+    mode = eval_mode(s.kind, s.static_world)
+    eval_env = make_eval_env(s.kind, s.gym_id, n_envs=1 if mode == "single-deterministic" else episodes,
+                             max_episode_steps=s.max_episode_steps, progress_margin=s.progress_margin)
+    result = evaluate(eval_env, agent.actor, n_episodes=episodes, max_steps=s.max_episode_steps, mode=mode,
+                      seed=opts.get("seed", 0))
+    eval_env.close()
+    print(f"{run_dir.name}: greedy reward {result.reward_mean:.3f} +- {result.reward_std:.3f} over {episodes} "
+          f"episodes ({mode}); goal reached in {result.goals:.0f}; mean length {result.length_mean:.1f}")
+    if "out" in opts:
+        if s.kind != "turtlebot":
+            print("error: out= draws Turtlebot worlds only", file=sys.stderr)
+            sys.exit(2)
+        from qdrl_torchrl.envs.render import draw
+
+        gym_env = make_gym_env(s.kind, s.gym_id, max_episode_steps=s.max_episode_steps,
+                               progress_margin=s.progress_margin)
+        actions = greedy_actions(agent.actor, gym_env, opts.get("seed", 0), s.max_episode_steps)
+        gym_env.close()
+        draw(cfg.env.name, opts["out"], actions, seed=opts.get("seed", 0))
+        print(f"trajectory of {len(actions)} actions written to {opts['out']}")
+    return {"reward_mean": result.reward_mean, "reward_std": result.reward_std, "goals": result.goals}
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,81 @@
+"""The analysis notebooks run top to bottom, headless, on the hand-made sweep and on an empty
+root; their .py (jupytext percent) and .ipynb twins hold the same code."""
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import pytest
+
+nbformat = pytest.importorskip("nbformat")
+nbclient = pytest.importorskip("nbclient")
+jupytext = pytest.importorskip("jupytext")
+
+try:
+    from analysis_fixtures import make_fixture_sweep
+except ImportError:
+    from tests.analysis_fixtures import make_fixture_sweep
+
+NB_DIR = Path(__file__).resolve().parents[1] / "analysis"
+NOTEBOOKS = ["static_worlds", "dynamic_world"]
+
+
+def run_notebook(name: str, sweep_root: Path) -> list[str]:
+    """Execute analysis/<name>.ipynb with QDRL_SWEEP_ROOT=sweep_root; return its text outputs."""
+    nb = nbformat.read(NB_DIR / f"{name}.ipynb", as_version=4)
+    old = os.environ.get("QDRL_SWEEP_ROOT")
+    old_backend = os.environ.get("MPLBACKEND")
+    os.environ["QDRL_SWEEP_ROOT"] = str(sweep_root)
+    os.environ["MPLBACKEND"] = "Agg"  # headless; the notebooks display figures explicitly
+    try:
+        nbclient.NotebookClient(nb, timeout=180, kernel_name="python3",
+                                resources={"metadata": {"path": str(NB_DIR)}}).execute()
+    finally:
+        for key, val in (("QDRL_SWEEP_ROOT", old), ("MPLBACKEND", old_backend)):
+            if val is None:
+                os.environ.pop(key, None)
+            else:
+                os.environ[key] = val
+    texts = []
+    for cell in nb.cells:
+        for o in cell.get("outputs", []):
+            if o.get("output_type") == "stream":
+                texts.append(o["text"])
+            elif "data" in o:
+                texts.append(o["data"].get("text/markdown", "") + o["data"].get("text/plain", ""))
+                if "image/png" in o["data"]:
+                    texts.append("<image/png>")
+    return texts
+
+
+@pytest.fixture(scope="module")
+def sweep(tmp_path_factory):
+    return make_fixture_sweep(tmp_path_factory.mktemp("sweep"))
+
+
+def test_static_notebook_on_fixture(sweep):
+    out = "\n".join(run_notebook("static_worlds", sweep))
+    assert "23 runs loaded" in out
+    assert "**Table res3.**" in out and "**1,250**" in out and "**Table scaling_vs_paper.**" in out
+    assert "no complete 5x5 runs" in out
+    assert out.count("<image/png>") == 2  # Figures box and best_20
+
+
+def test_dynamic_notebook_on_fixture(sweep):
+    out = "\n".join(run_notebook("dynamic_world", sweep))
+    assert "5 dynamic-world runs, 25 evaluations" in out
+    assert "**Table dyn_stats.**" in out and "81,500" in out
+    assert out.count("<image/png>") == 1  # Figure dyn_res
+
+
+def test_notebooks_on_empty_root(tmp_path):
+    assert "no dynamic-world runs" in "\n".join(run_notebook("dynamic_world", tmp_path))
+    assert "no complete 3x3 runs" in "\n".join(run_notebook("static_worlds", tmp_path))
+
+
+@pytest.mark.parametrize("name", NOTEBOOKS)
+def test_py_and_ipynb_are_paired(name):
+    py = jupytext.read(NB_DIR / f"{name}.py")
+    nb = nbformat.read(NB_DIR / f"{name}.ipynb", as_version=4)
+    src = lambda n: [(c.cell_type, c.source.strip()) for c in n.cells]  # noqa: E731
+    assert src(py) == src(nb), f"analysis/{name}.py and .ipynb differ: run `jupytext --sync analysis/{name}.py`"

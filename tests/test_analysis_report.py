@@ -1,0 +1,121 @@
+"""Tables, figures and the CLI on the hand-made sweep, and on empty / broken sweep roots."""
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import matplotlib
+
+matplotlib.use("Agg")
+
+import pytest  # noqa: E402
+
+from qdrl_torchrl.analysis import (  # noqa: E402
+    dyn_stats_comparison_table,
+    dynamic_statistics,
+    load_sweep,
+    results_comparison_table,
+    results_table,
+    step_statistics,
+)
+from qdrl_torchrl.analysis.__main__ import main  # noqa: E402
+from qdrl_torchrl.analysis.report import EmptySweepError, build_report  # noqa: E402
+
+try:
+    from analysis_fixtures import make_fixture_sweep, write_run
+except ImportError:
+    from tests.analysis_fixtures import make_fixture_sweep, write_run
+
+
+@pytest.fixture(scope="module")
+def sweep(tmp_path_factory):
+    return make_fixture_sweep(tmp_path_factory.mktemp("sweep"))
+
+
+@pytest.fixture(scope="module")
+def report(sweep, tmp_path_factory):
+    return build_report(sweep, tmp_path_factory.mktemp("out") / "report")
+
+
+def test_results_table_marks_and_bold(sweep):
+    stats = step_statistics(load_sweep(sweep).runs)
+    t = results_table(stats, "3x3")
+    rows = {(r[0], r[1]): r for r in t.cells}
+    assert rows[("PQC-1", "L=39")][3:9] == ["4/4", "1,250", "1,000", "1,000", "2,000", "433"]
+    assert rows[("PQC-1", "L=39")][-1] == "best" and rows[("PQC-1", "L=36")][-1] == ""
+    assert rows[("PQC-3", "L=24")][-1] == "best, <75%" and rows[("PQC-3", "L=24")][3] == "2/4"
+    md = t.to_markdown()
+    assert "| PQC-1 | L=39 | 480 | 4/4 | **1,250** | **1,000** | **1,000** | **2,000** | **433** | best |" in md
+    assert "| PQC-1 | L=36 | 444 | 3/4 | 2,000 | 1,500 | **1,000** | 4,000 | 1,225 |  |" in md  # tie on min
+    assert "**2,500**" not in md  # a lone configuration of its arch is not bold
+    tex = t.to_latex()
+    assert "\\label{tab:res3}" in tex and "\\textbf{1,250}" in tex and "$<$75\\%" in tex
+    assert tex.count("\\midrule") == 3  # header rule + 2 between the three architectures
+
+
+def test_comparison_tables(sweep):
+    data = load_sweep(sweep)
+    c = results_comparison_table(step_statistics(data.runs), "3x3")
+    rows = {(r[0], r[1]): r for r in c.cells}
+    assert len(c.cells) == 30  # every configuration of the paper's res3, ours where present
+    assert rows[("PQC-1", "L=39")][3:8] == ["4/4", "20/20", "1,250", "10,060", "-88%"]
+    assert rows[("NN", "(8;8)")][3] == "–" and rows[("NN", "(8;8)")][6] == "29,390"
+    d = dyn_stats_comparison_table(dynamic_statistics(data.evals))
+    rows = {r[0]: r for r in d.cells}
+    assert rows["NN"][4:8] == ["750", "81,500", "10.00", "10.27"]
+    assert rows["PQC-3"][4] == "–" and rows["PQC-3"][5] == "94,500"
+
+
+def test_report_writes_everything(report):
+    out = report.out
+    for name in ["res3", "res3_vs_paper", "res4", "res4_vs_paper", "scaling", "scaling_vs_paper",
+                 "dyn_stats", "dyn_stats_vs_paper", "wallclock"]:
+        assert (out / "tables" / f"{name}.md").stat().st_size > 100
+        assert (out / "tables" / f"{name}.tex").read_text().startswith("\\begin{table}")
+    assert not (out / "tables" / "res5.md").exists()  # no 5x5 runs in the fixture
+    for name in ["box", "best_20", "dyn_res"]:
+        assert (out / "figures" / f"{name}.png").read_bytes()[:4] == b"\x89PNG"
+        assert (out / "figures" / f"{name}.pdf").read_bytes()[:4] == b"%PDF"
+    text = (out / "report.md").read_text()
+    assert "23 runs loaded" in text and "1 incomplete, 1 broken" in text and "![box]" in text
+    assert (out / "runs.csv").exists() and (out / "evals.csv").exists() and (out / "skipped.csv").exists()
+    assert "| dynamic | PQC-1 | L=24 | 1,191 | 2 | 500.0 |" in (out / "tables" / "wallclock.md").read_text()
+
+
+def test_report_on_empty_root(tmp_path):
+    with pytest.raises(EmptySweepError, match="no usable runs"):
+        build_report(tmp_path, tmp_path / "out")
+
+
+def test_cli_empty_broken_and_missing_roots(tmp_path, capsys):
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    assert main(["report", str(empty), "--out", str(tmp_path / "o1")]) == 1
+    err = capsys.readouterr().err
+    assert err.startswith("error: no usable runs under") and "Traceback" not in err
+
+    broken = tmp_path / "broken"
+    common = dict(units=[16, 8], params=227, eval_every=1000, max_iterations=4000, threshold=10.5)
+    write_run(broken, "3x3", "nn", "16x8", 0, [-2, -1], summary=False, **common)
+    write_run(broken, "3x3", "nn", "16x8", 1, [-2, 11], summary="broken", **common)
+    assert main(["report", str(broken), "--out", str(tmp_path / "o2")]) == 1
+    err = capsys.readouterr().err
+    assert "2 skipped: 1 incomplete, 1 broken" in err and "summary.json does not parse" in err
+
+    assert main(["report", str(tmp_path / "missing"), "--out", str(tmp_path / "o3")]) == 1
+    assert "is not a directory" in capsys.readouterr().err
+
+
+def test_cli_partly_broken_root_succeeds(sweep, tmp_path, capsys):
+    assert main(["report", str(sweep), "--out", str(tmp_path / "out")]) == 0
+    out = capsys.readouterr().out
+    assert "2 skipped" in out and "skipped static/3x3/3x3-nn-16x8-seed5: broken" in out
+    assert main(["summary", str(sweep)]) == 0
+    assert "23 runs loaded" in capsys.readouterr().out
+
+
+def test_cli_entry_point(tmp_path):
+    """``python -m qdrl_torchrl.analysis`` as a user runs it (empty root: message, exit 1)."""
+    p = subprocess.run([sys.executable, "-m", "qdrl_torchrl.analysis", "report", str(tmp_path), "--out",
+                        str(tmp_path / "o")], capture_output=True, text=True, timeout=120)
+    assert p.returncode == 1 and "no usable runs" in p.stderr and "Traceback" not in p.stderr

@@ -1,0 +1,109 @@
+"""The training entry point as a user meets it: bad input, short runs, resume, sweeps."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from conftest import REPO, run_module
+
+BAD_INPUT = [
+    (["arch=foo"], "unknown arch 'foo'; expected one of nn, pqc1, pqc3"),
+    (["env=6x6"], "unknown env '6x6'"),
+    (["arch=pqc1", "layers=0"], "layers=0 is out of range; expected an integer in 1..200"),
+    (["arch=nn", "layers=36"], "layers=36 is for the PQCs"),
+    (["arch=nn", "units=[16,8,4]"], "units=[16, 8, 4] is not allowed; expected two positive integers"),
+    (["arch=pqc1", "env=dynamic", "env.n_qubits=3"], "does not fit arch=pqc1"),
+    (["layers=[1,"], "malformed override"),
+    (["seed=abc"], "seed=abc is not allowed"),
+]
+
+
+@pytest.mark.parametrize("args,message", BAD_INPUT)
+def test_bad_input_is_one_line_exit_2_and_leaves_no_run_dir(tmp_path, args, message):
+    out = tmp_path / "runs"
+    proc = run_module("qdrl_torchrl.train", *args, f"out_dir={out}", cwd=tmp_path, timeout=120)
+    assert proc.returncode == 2, proc.stderr
+    errors = [ln for ln in proc.stderr.splitlines() if ln.strip()]
+    assert errors == [errors[-1]] and errors[-1].startswith("error: "), proc.stderr
+    assert message in errors[-1]
+    assert not out.exists()
+
+
+def read_scalar(run_dir: Path, name: str) -> list[tuple[int, float]]:
+    rows = []
+    for line in (run_dir / "scalars" / f"{name}.csv").read_text().splitlines():
+        step, value = line.split(",")
+        rows.append((int(step), float(value)))
+    return rows
+
+
+def train_cmd(out: Path, *args: str) -> list[str]:
+    return [sys.executable, "-m", "qdrl_torchrl.train", f"out_dir={out}", "progress=false", *args]
+
+
+RESUME_ARGS = ["env=3x3", "+model=nn-16x16", "seed=11", "max_iterations=700", "init_random_frames=100",
+               "env.eval_every=50", "checkpoint_every=300", "log_every=50"]
+
+
+@pytest.mark.slow
+def test_killed_run_resumes_to_the_same_result(tmp_path):
+    straight, resumed = tmp_path / "straight", tmp_path / "resumed"
+    subprocess.run(train_cmd(straight, *RESUME_ARGS), check=True, capture_output=True, cwd=tmp_path)
+    proc = subprocess.Popen(train_cmd(resumed, *RESUME_ARGS), cwd=tmp_path,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    run_dir = resumed / "3x3-nn-16x16-seed11"
+    deadline = time.time() + 300
+    while not (run_dir / "checkpoint.pt").exists() and proc.poll() is None and time.time() < deadline:
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    assert not (run_dir / "summary.json").exists(), "the run finished before it could be killed"
+    ckpt_iteration = __import__("torch").load(run_dir / "checkpoint.pt", weights_only=False)["loop"]["iteration"]
+    assert 0 < ckpt_iteration < 700
+    again = subprocess.run(train_cmd(resumed, *RESUME_ARGS), capture_output=True, text=True, cwd=tmp_path)
+    assert again.returncode == 0, again.stderr
+    a = json.loads((straight / "3x3-nn-16x16-seed11" / "summary.json").read_text())
+    b = json.loads((run_dir / "summary.json").read_text())
+    for key in ("solved", "steps_to_solve", "best_eval_reward", "best_eval_iteration", "final_eval_reward",
+                "iterations", "episodes", "params"):
+        assert a[key] == b[key], key
+    for name in ("eval/reward_mean", "train/epsilon", "train/episode_reward"):
+        assert read_scalar(straight / "3x3-nn-16x16-seed11", name) == read_scalar(run_dir, name), name
+    # a third call skips the complete run
+    third = subprocess.run(train_cmd(resumed, *RESUME_ARGS), capture_output=True, text=True, cwd=tmp_path)
+    assert "complete already, skipped" in third.stdout
+
+
+def test_resume_with_a_different_config_is_refused(tmp_path):
+    out = tmp_path / "runs"
+    args = ["env=frozenlake", "arch=nn", "units=[8,8]", "seed=1", "max_iterations=5", "init_random_frames=64"]
+    first = run_module("qdrl_torchrl.train", f"out_dir={out}", *args, cwd=tmp_path, timeout=300)
+    assert first.returncode == 0, first.stderr
+    (out / "frozenlake-nn-8x8-seed1" / "summary.json").unlink()
+    second = run_module("qdrl_torchrl.train", f"out_dir={out}", *args[:-1], "init_random_frames=100",
+                        cwd=tmp_path, timeout=300)
+    assert second.returncode == 2
+    assert "holds a run with a different config (keys differ: init_random_frames)" in second.stderr
+
+
+@pytest.mark.slow
+def test_two_job_local_multirun_end_to_end(tmp_path):
+    out = tmp_path / "sweep"
+    proc = run_module("qdrl_torchrl.train", "-m", "+sweep=smoke", f"out_dir={out}", "hydra.launcher.n_jobs=2",
+                      "max_iterations=100", cwd=tmp_path, timeout=900)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    runs = sorted(p.name for p in out.iterdir() if (p / "summary.json").is_file())
+    assert runs == ["3x3-nn-16x16-seed0", "3x3-nn-16x16-seed1", "3x3-pqc1-L12-seed0", "3x3-pqc1-L12-seed1"]
+    # rerunning the sweep skips every complete run
+    again = run_module("qdrl_torchrl.train", "-m", "+sweep=smoke", f"out_dir={out}", "hydra.launcher.n_jobs=2",
+                       "max_iterations=100", cwd=tmp_path, timeout=900)
+    assert again.returncode == 0
+    assert again.stdout.count("complete already, skipped") == 4, again.stdout
