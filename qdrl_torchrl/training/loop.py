@@ -107,8 +107,10 @@ def build_agent(s: TrainSettings, env) -> Agent:
     """The Q-network shaped from the env's specs, wrapped for acting and double-DQN learning."""
     n_features = env.observation_spec["observation"].shape[-1]
     n_actions = env.action_spec.space.n
+    quantum = s.arch != "nn"
     qnet, n_params = make_qnet(s.arch, n_features, n_actions, layers=s.layers, units=s.units,
-                               n_qubits=s.n_qubits, readout=s.readout, backend=s.backend)
+                               n_qubits=s.n_qubits if quantum else None,
+                               readout=s.readout if quantum else "single", backend=s.backend)
     actor = make_actor(qnet.to(s.device), env.action_spec)
     policy = make_exploration_policy(actor, env.action_spec, s.eps_start)
     loss_module = make_loss(actor, env.action_spec, gamma=s.gamma, loss=s.loss)
