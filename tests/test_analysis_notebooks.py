@@ -7,9 +7,9 @@ from pathlib import Path
 
 import pytest
 
-nbformat = pytest.importorskip("nbformat")
-nbclient = pytest.importorskip("nbclient")
-jupytext = pytest.importorskip("jupytext")
+import jupytext  # noqa: F401  (the test extra installs these; missing ones must fail, not skip)
+import nbclient
+import nbformat
 
 try:
     from analysis_fixtures import make_fixture_sweep
