@@ -1,0 +1,75 @@
+"""Circuit drawing and export to a PennyLane QNode."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+
+try:
+    import pennylane as qml
+except ImportError:  # pragma: no cover
+    qml = None
+
+from qdrl_torchrl.models import ReuploadingPQC, draw_circuit, make_qnet, to_pennylane_qnode
+
+
+def _require_pennylane():
+    if qml is None:
+        pytest.fail("PennyLane is required for the export tests: pip install qdrl_torchrl[test]")
+
+
+def test_draw_pqc1():
+    text = draw_circuit(ReuploadingPQC(3, 1, "pqc1", 3, 3))
+    lines = text.splitlines()
+    assert len(lines) == 3
+    assert lines[0].startswith("0: ──RX──RY──RZ──╭●")
+    assert "RX[s1]" in lines[1] and lines[1].count("RX") == 3
+    assert all(line.endswith("┤  <Z>") for line in lines)
+    assert lines[2].count("╰●") == 2  # the ring-closing CZ (2, 0), in both CZ blocks
+
+
+def test_draw_pqc3_pairs_values_and_truncation():
+    net = ReuploadingPQC(4, 5, "pqc3", 4, 2, readout="pairs")
+    text = draw_circuit(net, layers=1, decimals=2)
+    lines = text.splitlines()
+    assert len(lines) == 4 and "···" in lines[0]
+    assert "RY[1.00*s0]" in lines[1]  # qubit 1 encodes features 3, 0, 1
+    assert f"RX({net.theta[0, 0, 0].item():.2f})" in lines[0]
+    assert lines[0].endswith("╭<Z@Z>") and lines[1].endswith("╰<Z@Z>")
+    value_module, _ = make_qnet("pqc3", 12, 3, layers=16)
+    lines = draw_circuit(value_module, layers=0).splitlines()
+    assert len(lines) == 12 and lines[0].startswith(" 0: ")
+    assert lines[2].endswith("<Z>") and lines[3].endswith("┤")
+
+
+def test_draw_rejects_classical_network():
+    module, _ = make_qnet("nn", 3, 3, units=[8, 8])
+    with pytest.raises(ValueError, match="net: expected a ReuploadingPQC"):
+        draw_circuit(module)
+
+
+@pytest.mark.parametrize("encoding,readout,n_q,n_a", [("pqc1", "single", 3, 3), ("pqc3", "single", 3, 3), ("pqc1", "pairs", 4, 2)])
+def test_export_to_qnode_matches(encoding, readout, n_q, n_a):
+    _require_pennylane()
+    torch.manual_seed(0)
+    module, _ = make_qnet(encoding, n_q, n_a, layers=3, readout=readout)
+    with torch.no_grad():
+        module.module.output_scale.uniform_(-2, 2)
+        module.module.input_scale.uniform_(-2, 2)
+    qnode = to_pennylane_qnode(module)
+    x = torch.randn(4, n_q).double()
+    q_fast = module.module.double()(x).detach().numpy()
+    assert np.allclose(qnode.q_values(x.numpy()), q_fast, atol=1e-10)
+    ev = np.stack([np.asarray(e) for e in qnode(x[0].numpy())])
+    assert np.allclose(ev * qnode.output_scale, q_fast[0], atol=1e-10)
+    assert "RX" in qml.draw(qnode)(x[0].numpy())
+
+
+def test_export_runs_on_a_device_with_shots():
+    _require_pennylane()
+    net = ReuploadingPQC(3, 2, "pqc1", 3, 3)
+    qnode = to_pennylane_qnode(net, qml.device("default.qubit", wires=3, seed=1), shots=20000)
+    x = np.array([0.5, -1.0, 2.0])
+    exact = net.double()(torch.tensor(x)).detach().numpy()
+    assert np.allclose(qnode.q_values(x), exact, atol=0.05)
