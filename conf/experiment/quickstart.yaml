@@ -8,4 +8,3 @@ defaults:
 units: [256, 128]
 max_iterations: 10000
 out_dir: runs/quickstart
-progress: true
