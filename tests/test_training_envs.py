@@ -97,3 +97,18 @@ def test_training_env_has_categorical_actions_and_episode_return():
     rewards = td["next", "reward"].squeeze(-1)
     torch.testing.assert_close(td["next", "episode_reward"].squeeze(-1), rewards.cumsum(0))
     env.close()
+
+
+def test_closing_a_batched_eval_env_keeps_one_torch_thread(monkeypatch):
+    import torchrl
+
+    from qdrl_torchrl.training.environments import close_env
+
+    # torchrl remembers the thread count it was imported with (2 on a 2-core machine when it is
+    # imported before torch.set_num_threads(1), as in a training process) and restores up to it
+    monkeypatch.setattr(torchrl, "_THREAD_POOL_INIT", 4)
+    torch.set_num_threads(1)
+    env = make_eval_env("cartpole", "CartPole-v1", n_envs=4, max_episode_steps=10)
+    env.rollout(3)
+    close_env(env)
+    assert torch.get_num_threads() == 1

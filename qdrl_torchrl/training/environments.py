@@ -5,6 +5,7 @@ from __future__ import annotations
 import copy
 
 import gymnasium as gym
+import torch
 from torchrl.envs import Compose, GymWrapper, RewardSum, SerialEnv, StepCounter, TransformedEnv
 
 from qdrl_torchrl.envs.gym_baselines import make_cartpole, make_frozenlake
@@ -78,6 +79,18 @@ def make_env(kind: str, gym_id: str, *, max_episode_steps: int, progress_margin:
         device=device,
     )
     return TransformedEnv(base, RewardSum())
+
+
+def close_env(env) -> None:
+    """Close ``env`` without changing the process's torch thread count.
+
+    TorchRL's batched envs (``SerialEnv``) raise ``torch.get_num_threads()`` by their number of
+    workers when they close; a 12-qubit run that follows in the same process (a joblib sweep
+    worker, a benchmark) would then share its core with a second thread and run 4x slower.
+    """
+    threads = torch.get_num_threads()
+    env.close()
+    torch.set_num_threads(threads)
 
 
 def snapshot_wrapper(env: TransformedEnv) -> ResetSnapshot:

@@ -28,7 +28,7 @@ from qdrl_torchrl.training.components import (
     make_replay_buffer,
     make_target_updater,
 )
-from qdrl_torchrl.training.environments import make_env, make_eval_env, snapshot_wrapper
+from qdrl_torchrl.training.environments import close_env, make_env, make_eval_env, snapshot_wrapper
 from qdrl_torchrl.training.evaluation import check_deterministic, eval_mode, eval_seed, evaluate
 from qdrl_torchrl.training.run_files import CHECKPOINT, truncate_scalars
 from qdrl_torchrl.training.schedule import epsilon_at
@@ -182,7 +182,8 @@ def train(s: TrainSettings, run_dir: Path) -> dict:
         run_eval(0)
         if mode == "single-deterministic" and not check_deterministic(
                 eval_env, actor, max_steps=s.max_episode_steps, seed=eval_seed(s.seed, 0)):
-            raise RuntimeError("evaluation env is not deterministic; set mode batched")
+            raise RuntimeError("two greedy evaluation episodes from two resets differ: the env is not "
+                               "deterministic, so evaluating one episode for ten would be wrong")
 
     bar = tqdm(total=s.max_iterations, initial=state.iteration, disable=not s.progress,
                desc="train", unit="it", dynamic_ncols=True, file=sys.stderr)
@@ -239,7 +240,7 @@ def train(s: TrainSettings, run_dir: Path) -> dict:
     # The final checkpoint is for `qdrl_torchrl.evaluate`; the run's summary marks it complete.
     save(state, start, loss_module, optimizer, buffer, target_updater, env, checkpoint_path)
     collector.shutdown()
-    eval_env.close()
+    close_env(eval_env)
     state.elapsed_s = time.perf_counter() - start
     return {
         "params": n_params,
