@@ -31,6 +31,11 @@ SMOKE = {
     ("dynamic", "nn"): ([], 36_611),
     ("dynamic", "pqc1"): ([], 1_191),
     ("dynamic", "pqc3"): ([], 1_191),
+    # appendix baselines: 4 qubits; CartPole reads <Z0 Z1> w0, <Z2 Z3> w1 (2 outputs)
+    ("frozenlake", "nn"): ([], 4 * 128 + 128 + 128 * 64 + 64 + 4 * 64 + 4),
+    ("frozenlake", "pqc1"): ([], 3 * 4 * 16 + 4 * 15 + 4),
+    ("cartpole", "nn"): ([], 4 * 256 + 256 + 256 * 128 + 128 + 2 * 128 + 2),
+    ("cartpole", "pqc1"): ([], 3 * 4 * 6 + 4 * 5 + 2),
 }
 
 
@@ -54,11 +59,12 @@ def test_short_run_writes_logs_and_summary(tmp_path, env, arch):
     assert on_disk["params"] == params
     assert on_disk["iterations"] == 30 and not on_disk["solved"]
     assert on_disk["steps_to_solve"] == (None if env == "dynamic" else 30)
+    n_episodes = {"cartpole": 100}.get(env, 10)
     saved = OmegaConf.load(run_dir / "config.yaml")
     assert saved.seed == 3 and saved.env.name == env and saved.arch.name == arch
     meta = json.loads((run_dir / "meta.json").read_text())
     assert meta["seed"] == 3 and meta["versions"]["torch"] and meta["versions"]["torchrl"]
-    assert meta["eval_mode"] == ("batched" if env == "dynamic" else "single-deterministic")
+    assert meta["eval_mode"] == ("batched" if env in ("dynamic", "cartpole") else "single-deterministic")
     for name in SCALARS:
         rows = [ln.split(",") for ln in (run_dir / "scalars" / f"{name}.csv").read_text().splitlines()]
         assert all(len(r) == 2 for r in rows), name
@@ -68,5 +74,5 @@ def test_short_run_writes_logs_and_summary(tmp_path, env, arch):
     eval_steps = [int(ln.split(",")[0]) for ln in (run_dir / "scalars/eval/reward_mean.csv").read_text().split()]
     assert eval_steps == [0, 15, 30]
     goals = [float(ln.split(",")[1]) for ln in (run_dir / "scalars/eval/goals.csv").read_text().split()]
-    assert all(0 <= g <= 10 for g in goals)
+    assert all(0 <= g <= n_episodes for g in goals)
     assert (run_dir / "checkpoint.pt").is_file()
