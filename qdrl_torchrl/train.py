@@ -79,6 +79,7 @@ def prepare_run_dir(cfg: DictConfig) -> tuple[Path, int, DictConfig]:
 def run(cfg: DictConfig) -> dict | None:
     """Run (or resume, or skip) the run the config describes; returns its summary."""
     from qdrl_torchrl.training import run_files
+    from qdrl_torchrl.training.evaluation import eval_mode
     from qdrl_torchrl.training.loop import train
 
     check_config(cfg)
@@ -92,8 +93,6 @@ def run(cfg: DictConfig) -> dict | None:
     run_dir.mkdir(parents=True, exist_ok=True)
     if not (run_dir / run_files.CONFIG).is_file():
         run_files.write_atomic(run_dir / run_files.CONFIG, OmegaConf.to_yaml(resolved))
-    from qdrl_torchrl.training.evaluation import eval_mode
-
     meta = run_files.make_meta(seed, run_dir.name, eval_mode(settings.kind, settings.static_world))
     meta_path = run_dir / run_files.META
     if not meta_path.is_file():
