@@ -72,13 +72,14 @@ def make_env(kind: str, gym_id: str, *, max_episode_steps: int, progress_margin:
     Actions are categorical integers (0..n-1); ``("next", "episode_reward")`` carries the
     running return that the training loop logs when an episode ends.
     """
-    base = GymWrapper(
-        ResetSnapshot(make_gym_env(kind, gym_id, max_episode_steps=max_episode_steps,
-                                   progress_margin=progress_margin)),
-        categorical_action_encoding=True,
-        device=device,
-    )
-    return TransformedEnv(base, RewardSum())
+    gym_env = make_gym_env(kind, gym_id, max_episode_steps=max_episode_steps,
+                           progress_margin=progress_margin)
+    return TransformedEnv(_wrap(ResetSnapshot(gym_env), device), RewardSum())
+
+
+def _wrap(gym_env: gym.Env, device: str) -> GymWrapper:
+    """TorchRL's view of a gymnasium env, with integer (categorical) actions."""
+    return GymWrapper(gym_env, categorical_action_encoding=True, device=device)
 
 
 def close_env(env) -> None:
@@ -103,12 +104,8 @@ def make_eval_env(kind: str, gym_id: str, *, n_envs: int, max_episode_steps: int
     """``n_envs`` copies of the env stepped in lock-step (one batched policy call per step)."""
 
     def make_one():
-        return GymWrapper(
-            make_gym_env(kind, gym_id, max_episode_steps=max_episode_steps,
-                         progress_margin=progress_margin),
-            categorical_action_encoding=True,
-            device=device,
-        )
+        return _wrap(make_gym_env(kind, gym_id, max_episode_steps=max_episode_steps,
+                                  progress_margin=progress_margin), device)
 
     base = make_one() if n_envs == 1 else SerialEnv(n_envs, make_one)
     return TransformedEnv(base, Compose(RewardSum(), StepCounter()))
