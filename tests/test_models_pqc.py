@@ -309,3 +309,55 @@ def test_gradient_free_paths_match_the_training_path(encoding, n_layers):
         for n in (1, 2, 4, 9):
             torch.testing.assert_close(net(x[:n]), ref[:n], atol=1e-12, rtol=1e-10)
         torch.testing.assert_close(net(x[3]), ref[3], atol=1e-12, rtol=1e-10)
+
+
+@pytest.mark.parametrize("encoding", ["pqc1", "pqc3"])
+def test_observation_gradients_match_the_grouped_method(encoding):
+    """d Q / d s flows through the dense method's fused encoding, with or without trainable
+    parameters (the dense method computes it by hand; the grouped one by autograd)."""
+    dense = _randomise(ReuploadingPQC(4, 5, encoding, 4, 3, method="dense"), 6).double()
+    grouped = ReuploadingPQC(4, 5, encoding, 4, 3, method="grouped").double()
+    grouped.load_state_dict(dense.state_dict())
+    x = _states(7, 4, 6).requires_grad_()
+
+    def grad_x(net):
+        return torch.autograd.grad(net(x).square().sum(), x)[0]
+
+    ref = grad_x(grouped)
+    torch.testing.assert_close(grad_x(dense), ref, atol=1e-12, rtol=1e-10)
+    dense.requires_grad_(False)
+    torch.testing.assert_close(grad_x(dense), ref, atol=1e-12, rtol=1e-10)
+
+
+def test_dense_forwards_awaiting_backward_do_not_share_buffers():
+    """The dense method pools its step buffers (taken by a forward, given back by its
+    backward): two forwards in flight, then one backward of both, must give the gradients of
+    two separate passes; and a second backward through the same graph is refused."""
+    net = _randomise(ReuploadingPQC(3, 4, "pqc3", 3, 3), 7).double()
+    x1, x2 = _states(5, 3, 1), _states(5, 3, 2)
+    q1, g1 = _fast(net, x1, torch.ones(5, 3))
+    q2, g2 = _fast(net, x2, 2 * torch.ones(5, 3))
+    net.zero_grad(set_to_none=True)
+    a, b = net(x1), net(x2)
+    (a.sum() + 2 * b.sum()).backward()
+    torch.testing.assert_close(a.detach(), q1)
+    torch.testing.assert_close(b.detach(), q2)
+    for got, one, two in zip([net.theta.grad, net.input_scale.grad, net.output_scale.grad], g1, g2):
+        torch.testing.assert_close(got, one + two, atol=1e-12, rtol=1e-10)
+    loss = net(x1).sum()
+    loss.backward(retain_graph=True)
+    with pytest.raises(RuntimeError, match="expected one backward per forward"):
+        loss.backward()
+
+
+def test_one_qubit_circuit():
+    """Q = 1: no CZ ring, a single 2x2 Kronecker factor."""
+    _require_pennylane()
+    for encoding in ("pqc1", "pqc3"):
+        net = _randomise(ReuploadingPQC(1, 3, encoding, 1, 1), 3)
+        x64 = _states(4, 1, 3)
+        q_ref, g_ref, w = _reference(net, x64)
+        q, g = _fast(copy.deepcopy(net).double(), x64, w)
+        torch.testing.assert_close(q, q_ref, atol=1e-12, rtol=1e-10)
+        for a, b in zip(g, g_ref):
+            torch.testing.assert_close(a, b, atol=1e-12, rtol=1e-10)

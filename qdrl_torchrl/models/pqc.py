@@ -152,9 +152,7 @@ class ReuploadingPQC(nn.Module):
         zmat = sim.z_readout_matrix(n_qubits, readout, n_actions)
         self.register_buffer("readout_matrix", zmat.float(), persistent=False)
         if method == "dense":
-            plan = sim.DensePlan(n_qubits, "rx" if encoding == "pqc1" else "su2")
-            self._chunks = plan.chunks
-            self._dense_names = tuple(plan.named_tensors())
+            plan = sim.DensePlan(n_qubits, n_layers, "rx" if encoding == "pqc1" else "su2")
             for name, t in plan.named_tensors().items():
                 self.register_buffer("_dense_" + name, t.float(), persistent=False)
         else:
@@ -196,7 +194,12 @@ class ReuploadingPQC(nn.Module):
 
     # ----------------------------------------------------------------------------------------
     def _dense(self, name: str) -> torch.Tensor:
-        return getattr(self, "_dense_" + name)
+        t = getattr(self, "_dense_" + name)
+        return torch.view_as_complex(t) if name in sim.DensePlan.COMPLEX else t
+
+    def _dense_fixed(self) -> tuple[torch.Tensor, ...]:
+        """The plan's matrices in the order :func:`~simulator.dense_fixed_matrices` takes them."""
+        return tuple(self._dense(n) for n in ("upar_monomials", "hadamard", "hadamard_cz", "cz"))
 
     def encoding_angles(self, x: torch.Tensor) -> torch.Tensor:
         """Encoding angles ``atan(lambda s)``: ``(L, Q, n_enc, B)`` for observations ``x (B, F)``."""
@@ -222,34 +225,33 @@ class ReuploadingPQC(nn.Module):
     def expectations(self, x: torch.Tensor) -> torch.Tensor:
         """Readout expectation values ``(B, n_actions)`` for observations ``x (B, n_features)``
         (already in the parameters' dtype and device)."""
-        phi = self.encoding_angles(x)  # (L, Q, n_enc, B)
         if self.method == "dense":
-            return self._dense_expectations(phi)
-        return self._grouped_expectations(phi)
+            return self._dense_probabilities(x) @ self.readout_matrix
+        return self._grouped_expectations(self.encoding_angles(x))
 
-    def _dense_expectations(self, phi: torch.Tensor) -> torch.Tensor:
+    def _dense_features(self, x: torch.Tensor) -> torch.Tensor:
+        """The feature each encoding rotation reads, ``(n_enc, B, Q)`` (dense method's layout)."""
+        if self.encoding == "pqc1":
+            return x.unsqueeze(0)
+        return x[:, self.feature_index].permute(2, 0, 1).contiguous()
+
+    def _dense_probabilities(self, x: torch.Tensor) -> torch.Tensor:
+        """Basis-state probabilities ``(B, 2^Q)`` of the final states (dense method)."""
         t = self._dense
-        n_fixed = len(self._chunks) - 1
-        encoding = "rx" if self.encoding == "pqc1" else "su2"
-        if torch.is_grad_enabled():
-            fixed_h = tuple(t(f"fixed_h_{i}") for i in range(n_fixed))
-            fixed_ht = tuple(t(f"fixed_ht_{i}") for i in range(n_fixed))
-            psi = sim.DenseChain.apply(
-                self.theta, phi, encoding, self._chunks, fixed_h, fixed_ht, t("last_h"),
-                t("last_a"), t("layer_basis"), t("z_half"), t("x_basis"), t("gen_cz"),
-            )  # (D, B)
-        else:
-            psi0, m_last, mc_last = self._acting_matrices()
-            coefs = sim._chunk_coefs(phi, encoding, self._chunks)
-            if phi.shape[-1] <= 4:
-                fixed_flat = tuple(t(f"fixed_flat_{i}") for i in range(n_fixed))
-                psi = sim.dense_tree(psi0, mc_last, fixed_flat, coefs)
-            else:
-                fixed_h = tuple(t(f"fixed_h_{i}") for i in range(n_fixed))
-                psi = sim.dense_run(psi0, m_last, fixed_h, coefs)
-        n = 2**self.n_qubits
-        probs = psi[:n].square() + psi[n:].square()
-        return (self.readout_matrix.t() @ probs).t()
+        feats = self._dense_features(x)
+        needs_grad = (self.theta.requires_grad, self.input_scale.requires_grad, feats.requires_grad)
+        if torch.is_grad_enabled() and any(needs_grad):
+            fixed = self._dense_fixed()[:3]
+            maps = (t("cz"), t("phase_map"), t("phase_odd"), t("phase_grad_map"))
+            return sim.DenseChain.apply(
+                self.theta, self.input_scale, feats, t("between"), *fixed, t("theta_forms"), *maps
+            )
+        start, k = self._acting_matrices()
+        phi = sim.dense_angles(self.input_scale, feats)[0]
+        phases = sim.dense_phases(phi, t("phase_map"), t("phase_odd"))
+        run = sim.dense_tree if x.shape[0] <= 4 else sim.dense_run
+        psi = run(start, t("between"), k, phases)
+        return psi.real.square() + psi.imag.square()
 
     def _acting_matrices(self):
         """theta-dependent matrices of the dense method for gradient-free calls, cached.
@@ -264,12 +266,7 @@ class ReuploadingPQC(nn.Module):
         cache = self._cache
         if cache is not None and cache[0] == key and torch.equal(cache[1], theta):
             return cache[2]
-        t = self._dense
-        w = sim.dense_layer_matrices(self.param_quaternions(), t("layer_basis"))
-        m_last = sim.last_chunk_matrices(w[1:], t("last_h"))
-        n_layers, d = m_last.shape[0], m_last.shape[1]
-        mc_last = m_last.view(n_layers, d, -1, d).transpose(1, 2).reshape(n_layers, -1, d * d)
-        mats = (w[0][:, 0].contiguous(), m_last, mc_last)
+        mats = sim.dense_fixed_matrices(theta, *self._dense_fixed())
         self._cache = (key, theta.detach().clone(), mats)
         return mats
 

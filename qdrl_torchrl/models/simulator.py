@@ -19,19 +19,19 @@ arithmetic until the state vector.
 Two simulation methods, chosen by the number of qubits (see ``docs/MODELS.md`` for the why):
 
 ``dense`` (up to 4 qubits; the static worlds, CartPole, FrozenLake).
-    The complex state of ``Q`` qubits is a real vector of ``D = 2^(Q+1)`` entries (real parts,
-    then imaginary parts); a complex matrix ``A`` acts as ``R(A) = [[Re A, -Im A], [Im A, Re A]]``.
-    The state is kept in *column layout* ``(D, B)`` (batch last, contiguous) so that per-sample
-    weights are broadcasts over a contiguous axis.  The encoding of a layer is expanded in Pauli
-    strings on "chunks" of qubits, ``E_chunk(s) = sum_t c_t(s) P_t`` with sample-dependent real
-    coefficients ``c_t`` (products of quaternion components) and fixed real matrices ``P_t``.
-    A chunk is then two dense operations: one broadcast product ``(c_t psi)_t`` and one matmul
-    with the side-by-side, sample-independent matrices ``[P_t]`` (the last chunk of a layer
-    carries ``W_l``: ``[W_l P_t]``).  A hand-written backward (:class:`DenseChain`) replays the
-    chain in reverse with two operations per chunk and gets the ``theta`` and encoding-angle
-    gradients in a few batched operations at the end (an angle's derivative is a Pauli generator
-    moved to the end of its qubit's gates, and all generator bilinear forms are read off one
-    basis change per Pauli; ``W_l`` is orthogonal, so pre-``W`` states are ``W_l^T psi``).
+    Every encoding rotation is turned into a *diagonal* phase between fixed basis changes,
+    ``RX(a) = H RZ(a) H`` and ``RY(b) = (SH) RZ(b) (SH)^dagger``, and the rotations of one layer
+    act on all qubits at once: ``D(a) = diag_k exp(-i/2 sum_q a_q z_q(k))``.  So a layer is
+    ``n_enc`` steps ``psi <- M (D psi)`` (PQC-1: 1, PQC-3: 3), where ``D`` is the only per-sample
+    part (one complex broadcast product on states ``(B, 2^Q)``) and ``M`` is a fixed ``2^Q x
+    2^Q`` complex matrix: a Clifford basis change, or the layer's ``U_ent U_par(theta_l)`` with
+    the Hadamards around it folded in (one matmul, whatever the batch).  All phases come from one
+    affine map and one cosine, all ``theta``-dependent matrices from ~15 small operations.  A
+    hand-written backward (:class:`DenseChain`) replays the chain with the conjugated adjoint
+    (two operations per step, no conjugate copies) and gets every gradient from a few batched
+    operations at the end: a phase angle's is ``1/2 sum_k z_q(k) Im(h_k psi_k)`` at its step, a
+    ``theta`` angle's a Pauli generator moved to the end of its qubit's ``U_par`` and read off
+    the batch-summed cross matrix of each layer.
 
 ``grouped`` (any number of qubits; the 12-qubit dynamic world).
     A complex state ``(B, 2^Q)``.  Per layer and sample, every qubit's gate ``U_par(theta) E(s)``
@@ -113,6 +113,15 @@ def quat_rz(angle: torch.Tensor, dim: int = -1) -> torch.Tensor:
     return _axis_quat(angle, 3, dim)
 
 
+def param_quaternions(theta: torch.Tensor) -> torch.Tensor:
+    """``RZ(t2) RY(t1) RX(t0)`` as quaternions ``(..., 4)`` for angles ``theta (..., 3)``."""
+    half = 0.5 * theta
+    c0, c1, c2 = torch.cos(half).unbind(-1)
+    s0, s1, s2 = torch.sin(half).unbind(-1)
+    cc, ss, cs, sc = c2 * c1, s2 * s1, c2 * s1, s2 * c1
+    return torch.stack((cc * c0 + ss * s0, cc * s0 - ss * c0, cs * c0 + sc * s0, sc * c0 - cs * s0), -1)
+
+
 def quat_to_su2(q: torch.Tensor) -> torch.Tensor:
     """Quaternion ``(..., 4)`` to its complex 2x2 matrix ``(..., 2, 2)``:
     ``[[w - iz, -y - ix], [y - ix, w + iz]]``."""
@@ -181,335 +190,339 @@ def _embed(ops: dict[int, torch.Tensor], n_qubits: int) -> torch.Tensor:
     return out
 
 
-def real_rep(a: torch.Tensor) -> torch.Tensor:
-    """Real representation ``[[Re A, -Im A], [Im A, Re A]]`` of complex matrices ``(..., n, n)``."""
-    re, im = a.real, a.imag
-    return torch.cat((torch.cat((re, -im), -1), torch.cat((im, re), -1)), -2)
+# --------------------------------------------------------------------------------------------
+# pooled buffers (both methods)
+# --------------------------------------------------------------------------------------------
+
+_WORKSPACES: dict[tuple, list[torch.Tensor]] = {}
+_WORKSPACES_PER_KEY = 2
 
 
-def pauli_chunk_basis(
-    qubits: Sequence[int], n_qubits: int, paulis: Sequence[int]
-) -> torch.Tensor:
-    """Real representations of all strings ``prod_{q in qubits} (-i P_q)``, ``P_q`` in ``paulis``
-    (indices into I, X, Y, Z), first qubit most significant: ``(len(paulis)^k, D, D)`` float64."""
-    mats = []
-    for combo in itertools.product(paulis, repeat=len(qubits)):
-        ops = {q: _PAULI_MINUS_I[p] for q, p in zip(qubits, combo) if p != 0}
-        mats.append(real_rep(_embed(ops, n_qubits)))
-    return torch.stack(mats)
+def _take_workspace(shape, dtype, device) -> torch.Tensor:
+    """A buffer from the pool (reused so that large state buffers are not page-faulted in anew
+    on every call; a fresh 6 MB state costs about 1 ms of page faults on a CPU)."""
+    free = _WORKSPACES.get((tuple(shape), dtype, str(device)))
+    return free.pop() if free else torch.empty(shape, dtype=dtype, device=device)
 
 
-_HADAMARD = torch.tensor([[1, 1], [1, -1]], dtype=torch.complex128)
-_BASIS_CHANGE = {
-    # sqrt(2) B with B sigma B^dagger = Z (unnormalised, so that every entry is exact)
-    "x": _HADAMARD,
-    "y": _HADAMARD @ torch.tensor([[1, 0], [0, -1j]], dtype=torch.complex128),
-    "z": torch.eye(2, dtype=torch.complex128),  # (normalised)
-}
+def _give_workspace(t: torch.Tensor) -> None:
+    free = _WORKSPACES.setdefault((tuple(t.shape), t.dtype, str(t.device)), [])
+    if len(free) < _WORKSPACES_PER_KEY:
+        free.append(t)
 
 
-def _basis_change(sigma: str, n_qubits: int) -> torch.Tensor:
-    return _embed({q: _BASIS_CHANGE[sigma] for q in range(n_qubits)}, n_qubits)
+def clear_workspaces() -> None:
+    """Release the pooled state buffers of the grouped method."""
+    _WORKSPACES.clear()
 
 
-def layer_basis(n_qubits: int) -> torch.Tensor:
-    """``R(U_ent * prod_q (-i P_q))`` for all 4^Q Pauli strings, flattened: ``(4^Q, D*D)``."""
-    basis = pauli_chunk_basis(range(n_qubits), n_qubits, (0, 1, 2, 3))
-    cz = torch.diag(cz_ring_signs(n_qubits)).to(torch.complex128)
-    return (real_rep(cz) @ basis).reshape(basis.shape[0], -1)
+def _take_steps(shape, dtype, device) -> tuple[torch.Tensor, tuple[torch.Tensor, ...]]:
+    """A pooled buffer and its views along dim 0, made once per buffer (making 72 views costs
+    ~50 us, as much as the 72 products that write into them).  Give back with
+    ``_give_steps(buffer_and_views)``."""
+    free = _WORKSPACES.get((tuple(shape), dtype, str(device), "steps"))
+    if free:
+        return free.pop()
+    t = torch.empty(shape, dtype=dtype, device=device)
+    return t, t.unbind(0)
 
 
-def outer_terms(per_qubit: torch.Tensor) -> torch.Tensor:
-    """Products of per-qubit term coefficients, ``(..., k, n, B) -> (..., n^k, B)``, first
-    qubit most significant (matching :func:`pauli_chunk_basis`)."""
-    out = per_qubit[..., 0, :, :]
-    for q in range(1, per_qubit.shape[-3]):
-        nxt = per_qubit[..., q, :, :]
-        out = (out.unsqueeze(-2) * nxt.unsqueeze(-3)).flatten(-3, -2)
-    return out
+def _give_steps(entry: tuple[torch.Tensor, tuple[torch.Tensor, ...]]) -> None:
+    t = entry[0]
+    free = _WORKSPACES.setdefault((tuple(t.shape), t.dtype, str(t.device), "steps"), [])
+    if len(free) < _DENSE_POOL:
+        free.append(entry)
+
+
+_DENSE_POOL = 4  # buffers of one shape kept: a forward holds 2, its backward 1 more
 
 
 # --------------------------------------------------------------------------------------------
 # dense method
 # --------------------------------------------------------------------------------------------
 
-
-def encoding_terms(phi: torch.Tensor, encoding: str) -> torch.Tensor:
-    """Per-qubit Pauli coefficients of the encoding gates from angles ``(L, Q, n_enc, B)``:
-    ``(L, Q, 2, B)`` (``"rx"``: cos, sin of phi/2) or ``(L, Q, 4, B)`` (``"su2"``: the quaternion
-    of ``RX(c) RY(b) RX(a)``)."""
-    half = 0.5 * phi
-    cos, sin = torch.cos(half), torch.sin(half)
-    if encoding == "rx":
-        return torch.cat((cos, sin), 2)
-    ca, cb, cc = cos.unbind(2)
-    sa, sb, sc = sin.unbind(2)
-    w, x, y, z = cb * ca, cb * sa, sb * ca, -sb * sa  # RY(b) RX(a)
-    return torch.stack((cc * w - sc * x, cc * x + sc * w, cc * y - sc * z, cc * z + sc * y), 2)
+_S_GATE = torch.tensor([[1, 0], [0, 1j]], dtype=torch.complex128)
+_H_UNNORMALISED = torch.tensor([[1, 1], [1, -1]], dtype=torch.complex128)  # sqrt(2) H
 
 
-def param_quaternions(theta: torch.Tensor) -> torch.Tensor:
-    """``RZ(t2) RY(t1) RX(t0)`` as quaternions ``(..., 4)`` for angles ``theta (..., 3)``."""
-    half = 0.5 * theta
-    c0, c1, c2 = torch.cos(half).unbind(-1)
-    s0, s1, s2 = torch.sin(half).unbind(-1)
-    cc, ss, cs, sc = c2 * c1, s2 * s1, c2 * s1, s2 * c1
-    return torch.stack((cc * c0 + ss * s0, cc * s0 - ss * c0, cs * c0 + sc * s0, sc * c0 - cs * s0), -1)
+def _all_qubits(gate: torch.Tensor, n_qubits: int) -> torch.Tensor:
+    """``gate`` on every qubit: ``gate^{(x) Q}``."""
+    return _embed(dict.fromkeys(range(n_qubits), gate), n_qubits)
 
 
-def _hstack(mats: torch.Tensor) -> torch.Tensor:
-    """``(..., T, D, D) -> (..., D, T*D)``: ``[M_0, M_1, ...]`` side by side."""
-    *lead, t, d, _ = mats.shape
-    return mats.transpose(-3, -2).reshape(*lead, d, t * d)
-
-
-RX_CHUNK_QUBITS = 4  # PQC-1: up to 16 terms per chunk
-SU2_CHUNK_QUBITS = 2  # PQC-3: up to 16 terms per chunk
+def _upar_monomial_matrix() -> torch.Tensor:
+    """``(8, 4)`` complex: the entries of ``RZ(t2) RY(t1) RX(t0)`` (row-major ``2 x 2``) as linear
+    forms in the monomials ``m[i0, i1, i2] = f_i0(t0/2) f_i1(t1/2) f_i2(t2/2)``, ``f = (cos, sin)``
+    (``R_P(t) = cos(t/2) I + sin(t/2) (-iP)``, so every coefficient is 0, +-1 or +-i)."""
+    eye, (x, y, z) = _PAULI_MINUS_I[0], (_PAULI_MINUS_I[p] for p in (1, 2, 3))
+    rows = [
+        (p2 @ p1 @ p0).reshape(4)
+        for p0, p1, p2 in itertools.product((eye, x), (eye, y), (eye, z))
+    ]
+    return torch.stack(rows)
 
 
 class DensePlan:
-    """Fixed matrices and the chunk plan of the dense method for one circuit shape.
+    """The sample- and parameter-independent matrices of the dense method for one circuit shape.
 
-    ``encoding`` is ``"rx"`` (one RX per qubit and layer: terms I, -iX) or ``"su2"`` (a general
-    SU(2) per qubit: terms I, -iX, -iY, -iZ).  Chunks hold at most 16 terms.  All tensors are
-    float64; :meth:`tensors` casts them.
+    ``encoding`` is ``"rx"`` (one RX per qubit and layer) or ``"su2"`` (``RX(a)``, ``RY(b)``,
+    ``RX(c)`` per qubit, in time order).  With ``RX(a) = H RZ(a) H`` and ``RY(b) = (SH) RZ(b)
+    (SH)^dagger`` a layer's encoding on all qubits is, in time order,
+
+        H^Q, D(a), [H S^dagger H]^Q, D(b), [H S H]^Q, D(c), H^Q      (PQC-3)
+        H^Q, D(a), H^Q                                               (PQC-1)
+
+    where ``D(a) = diag_k exp(-i/2 sum_q a_q z_q(k))`` is *diagonal*: the only per-sample work.
+    The trailing ``H^Q`` is folded into the layer's ``U_ent U_par(theta_l)`` and the next layer's
+    leading ``H^Q`` (see :func:`dense_fixed_matrices`).
+
+    Every stored entry is exact in float32 (dyadic rationals: see the Hadamards below), so
+    ``module.double()`` loses nothing.  Complex
+    matrices are stored as ``view_as_real`` pairs, so that ``.double()``/``.float()`` cast them
+    like any other buffer; :meth:`named_tensors` gives float64.
     """
 
-    def __init__(self, n_qubits: int, encoding: str):
-        self.n_qubits = n_qubits
-        self.encoding = encoding
-        paulis = (0, 1) if encoding == "rx" else (0, 1, 2, 3)
-        per_chunk = RX_CHUNK_QUBITS if encoding == "rx" else SU2_CHUNK_QUBITS
-        qs = list(range(n_qubits))
-        self.chunks = tuple(tuple(qs[i : i + per_chunk]) for i in range(0, n_qubits, per_chunk))
-        bases = [pauli_chunk_basis(c, n_qubits, paulis) for c in self.chunks]
-        self.dim = 2 ** (n_qubits + 1)
-        # fixed chunks: [P_t] and [P_t^T] side by side; last chunk: its P_t (W_l P_t built per call)
-        self.fixed_h = [_hstack(b) for b in bases[:-1]]
-        self.fixed_flat = [b.reshape(b.shape[0], -1) for b in bases[:-1]]
-        self.fixed_ht = [_hstack(b.transpose(-1, -2)) for b in bases[:-1]]
-        last = bases[-1]  # (T, D, D)
-        n_t, d = last.shape[0], self.dim
-        # W_l [P_t]_t = W_l @ last_h;  [(W_l P_t)^T]_t = (last_a @ W_l^T) viewed (D, T*D)
-        self.last_h = _hstack(last)
-        self.last_a = last.permute(2, 0, 1).reshape(d * n_t, d)
-        # gradients: <u, R(-i sigma_q) v> = sum_a z_q(a) Im(conj(V u)_a (V v)_a) with
-        # V = (B_sigma)^{(x)Q} the basis change taking every sigma_q to Z_q
-        sigmas = ("x", "y", "z")
-        cz = torch.cat((cz_ring_signs(n_qubits),) * 2)
-        idx = torch.arange(2**n_qubits)
-        z = torch.stack([1 - 2 * bit(idx, q, n_qubits) for q in qs]).to(torch.float64)
-        norm = torch.tensor([0.5 if sg == "z" else 0.5**(n_qubits + 1) for sg in sigmas], dtype=torch.float64)
-        self.z_half = norm[:, None, None] * z  # (S, Q, N): 1/2 and the bases' normalisation
-        # encoding gradients just before W_l (axes x for PQC-1; x, y, z for PQC-3), and theta
-        # gradients from the batch-summed cross matrices sum_b g psi^T: 1/2 <R(-i sigma_q), CZ C CZ>
-        enc_sigmas = ("x",) if encoding == "rx" else ("x", "y", "z")
-        self.x_basis = torch.stack([real_rep(_basis_change(sg, n_qubits)) for sg in enc_sigmas])
+    COMPLEX = ("between", "hadamard", "hadamard_cz", "theta_forms", "upar_monomials")
+
+    def __init__(self, n_qubits: int, n_layers: int, encoding: str):
+        self.n_qubits, self.n_layers, self.encoding = n_qubits, n_layers, encoding
+        self.n_enc = 1 if encoding == "rx" else 3
+        n = 2**n_qubits
+        s, h = _S_GATE, _H_UNNORMALISED
+        between = [h @ s.conj().t() @ h / 2, h @ s @ h / 2][: self.n_enc - 1]  # H S^dagger H, H S H
+        self.between = torch.stack([_all_qubits(g, n_qubits) for g in between]) if between else (
+            torch.zeros(0, n, n, dtype=torch.complex128)
+        )
+        # H^Q = 2^(-Q/2) h_u with h_u = [[1, 1], [1, -1]]^Q: the chain starts from h_u (not
+        # H^Q) and ends with 2^(-Q) h_u (not H^Q), so every stored entry is exact (dyadic) in
+        # float32 and the two 2^(Q/2) cancel; intermediate states are scaled by 2^(Q/2), which
+        # leaves every gradient formula below unchanged (states and adjoints scale inversely)
+        h_u = _all_qubits(_H_UNNORMALISED, n_qubits)
+        self.cz = cz_ring_signs(n_qubits)
+        self.hadamard = h_u * 2.0**-n_qubits  # 2^(-Q/2) H^Q: after U_par(theta_l), l >= 1
+        self.hadamard_cz = h_u * self.cz  # 2^(Q/2) H^Q U_ent: before the next layer
+        idx = torch.arange(n)
+        z = torch.stack([1 - 2 * bit(idx, q, n_qubits) for q in range(n_qubits)])
+        z_half = 0.5 * z.to(torch.float64)  # D(a)_k = exp(-i (z_half^T a)_k)
+        # phases as interleaved (Re, Im) = (cos x, cos(x + pi/2)) of x = z_half^T a: one affine
+        # map and one cosine give view_as_real(D) directly; odd entries take the pi/2
+        self.phase_map = z_half.repeat_interleave(2, 1)  # (Q, 2n)
+        self.phase_odd = torch.arange(2 * n, dtype=torch.float64) % 2  # (2n,)
+        # gradient: 1/2 sum_k z_q(k) Im(w_k) from view_as_real(w) flattened (Im at odd places)
+        self.phase_grad_map = self.phase_map.t() * self.phase_odd[:, None]  # (2n, Q)
+        self.upar_monomials = _upar_monomial_matrix()
+        # theta gradients: hs = 1/2 Re tr((-i sigma_q) C) with C = V X V^H the batch-summed cross
+        # matrix just after U_par, read off X = sum_b psi_out g_out^H after the layer's fixed
+        # matrix (V = U_ent H^Q, or U_ent for the last layer):
+        # 1/2 Re tr(A X) with A = V^H (-i sigma_q) V
         gens = torch.stack(
-            [real_rep(_embed({q: _PAULI_MINUS_I[p]}, n_qubits)) for p in (1, 2, 3) for q in qs]
-        )  # (3Q, D, D), sigma-major
-        self.gen_cz = (0.5 * gens * cz[:, None] * cz[None, :]).reshape(3 * n_qubits, -1)
-        self.layer_basis = layer_basis(n_qubits)
+            [_embed({q: _PAULI_MINUS_I[p]}, n_qubits) for p in (1, 2, 3) for q in range(n_qubits)]
+        )  # (3Q, n, n), sigma-major
+        cz = torch.diag(self.cz).to(torch.complex128)
+        forms = []
+        for v, norm in ((cz @ h_u, 2.0**-n_qubits), (cz, 1.0)):  # norm: of H^Q, twice
+            a = v.conj().t() @ gens @ v
+            forms.append(0.5 * norm * a.transpose(-1, -2).reshape(3 * n_qubits, n * n).t())
+        self.theta_forms = torch.stack([forms[0]] * n_layers + [forms[1]])  # (L+1, n*n, 3Q)
 
     def named_tensors(self) -> dict[str, torch.Tensor]:
-        out = {f"fixed_h_{i}": t for i, t in enumerate(self.fixed_h)}
-        out.update({f"fixed_flat_{i}": t for i, t in enumerate(self.fixed_flat)})
-        out.update({f"fixed_ht_{i}": t for i, t in enumerate(self.fixed_ht)})
-        out.update(last_h=self.last_h, last_a=self.last_a, layer_basis=self.layer_basis)
-        out.update(z_half=self.z_half, x_basis=self.x_basis, gen_cz=self.gen_cz)
+        """Buffers for a module: real float64 tensors (complex ones as ``view_as_real``)."""
+        out = {}
+        for name in self.COMPLEX + ("cz", "phase_map", "phase_odd", "phase_grad_map"):
+            t = getattr(self, name)
+            out[name] = torch.view_as_real(t.to(torch.complex128)).contiguous() if name in self.COMPLEX else t
         return out
 
 
-def dense_layer_matrices(quats: torch.Tensor, basis: torch.Tensor) -> torch.Tensor:
-    """``W_l = R(U_ent prod_q U_q)`` from per-qubit quaternions ``(L+1, Q, 4)``: ``(L+1, D, D)``."""
-    n_layers = quats.shape[0]
-    terms = outer_terms(quats.unsqueeze(-1)).squeeze(-1)  # (L+1, 4^Q)
-    d = int(round(math.sqrt(basis.shape[1])))
-    return (terms @ basis).view(n_layers, d, d)
+def dense_fixed_matrices(theta, upar_monomials, hadamard, hadamard_cz, cz):
+    """The ``theta``-dependent matrices of the dense method: the start state ``H^Q U_ent
+    U_par(theta_0)|0>`` ``(n,)`` and the per-layer matrices ``K_l = H^Q U_ent U_par(theta_l) H^Q``
+    (``l < L``) and ``K_L = U_ent U_par(theta_L) H^Q`` ``(L, n, n)``, complex, with the start
+    scaled by ``2^(Q/2)`` and ``K_L`` by ``2^(-Q/2)`` (see :class:`DensePlan`).  About 15 small
+    operations: every qubit's ``U_par`` by one product of trig monomials with a fixed matrix, one
+    Kronecker product per qubit, three matmuls."""
+    half = 0.5 * theta
+    f = torch.stack((torch.cos(half), torch.sin(half)), -1)  # (L+1, Q, 3, 2)
+    f0, f1, f2 = f.unbind(-2)
+    mono = (f0[..., :, None, None] * f1[..., None, :, None] * f2[..., None, None, :]).flatten(-3)
+    upar = (mono.to(upar_monomials.dtype) @ upar_monomials).unflatten(-1, (2, 2))  # (L+1, Q, 2, 2)
+    u = _kron_batched(list(upar.unbind(1)))  # U_par(theta_l) on all qubits
+    m = u[1:] @ hadamard
+    k = hadamard_cz @ m
+    k[-1] = cz[:, None] * m[-1]
+    return hadamard_cz @ u[0, :, 0], k
 
 
-def last_chunk_matrices(W: torch.Tensor, last_h: torch.Tensor) -> torch.Tensor:
-    """``[W_l P_t]_t`` side by side, ``(L, D, T*D)``."""
-    n_layers, d = W.shape[0], W.shape[1]
-    return (W.reshape(n_layers * d, d) @ last_h).view(n_layers, d, -1)
+def dense_angles(input_scale: torch.Tensor, feats: torch.Tensor, derivative: bool = False):
+    """Encoding angles ``phi = atan(lambda s)`` in the dense method's layout ``(L, n_enc, B, Q)``
+    from ``input_scale (L, Q, n_enc)`` and the features each rotation reads, ``feats (n_enc, B,
+    Q)``; with ``derivative``, also ``atan'(lambda s) = 1 / (1 + (lambda s)^2)`` (else ``None``)."""
+    n_layers, n_qubits, n_enc = input_scale.shape
+    shape = (n_layers, n_enc, feats.shape[1], n_qubits)
+    x = torch.empty(shape, dtype=feats.dtype, device=feats.device)  # (this layout, always)
+    torch.mul(input_scale.transpose(1, 2).unsqueeze(2), feats, out=x)
+    slope = x.square().add_(1).reciprocal_() if derivative else None
+    return x.atan_(), slope
 
 
-def last_chunk_matrices_t(W: torch.Tensor, last_a: torch.Tensor) -> torch.Tensor:
-    """``[(W_l P_t)^T]_t`` side by side, ``(L, D, T*D)``."""
-    n_layers, d = W.shape[0], W.shape[1]
-    m = last_a @ W.reshape(n_layers * d, d).t()  # ((r, t), (l, j))
-    return m.view(-1, n_layers, d).transpose(0, 1).reshape(n_layers, d, -1)
+def dense_phases(phi: torch.Tensor, phase_map: torch.Tensor, phase_odd: torch.Tensor, out=None):
+    """Diagonals of the encoding phases from angles ``phi (L, n_enc, B, Q)``, in time order:
+    ``(L * n_enc, B, 2^Q)`` complex, ``D_k = exp(-i/2 sum_q phi_q z_q(k))``: one affine map
+    (``phase_map``, ``phase_odd``: see :class:`DensePlan`) and one cosine, whose output already is
+    the interleaved ``(Re, Im)`` of ``D``.  ``out`` (complex, contiguous), if given, receives it."""
+    n_layers, n_enc, batch, n_qubits = phi.shape
+    if out is None:
+        shape = (n_layers * n_enc, batch, 2**n_qubits)
+        out = torch.empty(shape, dtype=phase_map.dtype.to_complex(), device=phi.device)
+    x = torch.view_as_real(out).view(-1, 2 ** (n_qubits + 1))
+    torch.addmm(phase_odd * (0.5 * math.pi), phi.reshape(-1, n_qubits), phase_map, out=x)
+    x.cos_()
+    return out
 
 
-def _chunk_coefs(phi, encoding, chunks):
-    terms = encoding_terms(phi, encoding)
-    return [outer_terms(terms[:, c[0] : c[-1] + 1]).unsqueeze(2) for c in chunks]
+def _step_matrices(between: torch.Tensor, k: torch.Tensor) -> list[torch.Tensor]:
+    """The fixed matrix after each diagonal, in time order: per layer ``between..., K_l``."""
+    fixed = list(between.unbind(0))
+    return [m for k_l in k.unbind(0) for m in (*fixed, k_l)]
 
 
-def dense_run(psi0, m_last, fixed_h, coefs, outs=None):
-    """Forward chain of the dense method, states ``(D, B)``: per layer and chunk ``k``,
-    ``psi <- [M_t]_t (c_t psi)_t`` (one broadcast product, one matmul, both into reused
-    buffers).  ``coefs[k]`` is ``(L, T_k, 1, B)``; ``outs (L, D, B)``, if given, receives every
-    layer's output."""
-    batch = coefs[0].shape[-1]
-    d = m_last.shape[1]
-    psi = psi0.unsqueeze(1)
-    last = m_last.unbind(0)
-    per_layer = list(zip(*(c.unbind(0) for c in coefs)))
-    mats = list(fixed_h)
-    bufs = [psi0.new_empty(c.shape[1], d, batch) for c in coefs]
-    flat = [b.view(-1, batch) for b in bufs]
-    if outs is None:
-        outs = psi0.new_empty(2, d, batch)
-        outs_l = [outs[i % 2] for i in range(len(last))]
-    else:
-        outs_l = outs.unbind(0)
-    n_fixed = len(mats)
-    for l, cs in enumerate(per_layer):
-        for k in range(n_fixed):
-            torch.mul(cs[k], psi, out=bufs[k])
-            psi = torch.mm(mats[k], flat[k])
-        torch.mul(cs[-1], psi, out=bufs[-1])
-        psi = torch.mm(last[l], flat[-1], out=outs_l[l])
+def dense_run(start: torch.Tensor, between: torch.Tensor, k: torch.Tensor, phases: torch.Tensor):
+    """Final states ``(B, n)`` (complex, no autograd): ``psi <- M_i (D_i psi)`` for every step
+    (states are rows: ``psi <- (D_i psi) M_i^T``)."""
+    buf = phases.new_empty(3, *phases.shape[1:])  # after the diagonal; two alternating outputs
+    views = buf.unbind(0)
+    psi = start.unsqueeze(0)
+    mats_t = _step_matrices(between.mT.contiguous(), k.mT.contiguous())
+    for i, (d, m_t) in enumerate(zip(phases.unbind(0), mats_t)):
+        torch.mul(d, psi, out=views[0])
+        psi = torch.mm(views[0], m_t, out=views[1 + i % 2])
     return psi
 
 
-def dense_tree(psi0, mc_last, fixed_flat, coefs):
-    """Final states ``(D, B)`` for a few samples (no autograd): per-sample layer matrices
-    ``T_l = sum_t c_t M_t`` multiplied pairwise (``log2 L`` batched products instead of ``L``).
-    ``mc_last (L, T, D*D)``: ``W_l P_t`` flattened; ``fixed_flat[k] (T_k, D*D)``."""
-    n_layers, d = mc_last.shape[0], psi0.shape[0]
-    batch = coefs[0].shape[-1]
-    cs = [c.squeeze(2).transpose(1, 2) for c in coefs]  # (L, B, T)
-    mats = torch.bmm(cs[-1], mc_last).view(n_layers, batch, d, d)
-    for c, flat in zip(reversed(cs[:-1]), reversed(fixed_flat)):
-        mats = torch.matmul(mats, (c @ flat).view(n_layers, batch, d, d))
-    if batch == 1:  # 3-d batched products on strided views, no copies
-        mats = mats.view(n_layers, d, d)
-        left = []  # odd leftovers: later layers, applied last
-        while mats.shape[0] > 1:
-            n = mats.shape[0]
-            if n % 2:
-                left.append(mats[n - 1])
-            mats = torch.bmm(mats[1 : n - n % 2 : 2], mats[0 : n - n % 2 : 2])
-        psi = mats[0] @ psi0
-        for m in reversed(left):
-            psi = m @ psi
-        return psi.unsqueeze(1)
-    while mats.shape[0] > 1:
-        n = mats.shape[0]
-        pairs = torch.matmul(mats[1 : n - n % 2 : 2], mats[0 : n - n % 2 : 2])
-        mats = torch.cat((pairs, mats[n - 1 :]), 0) if n % 2 else pairs
-    return (mats[0] @ psi0).t()
+def dense_tree(start: torch.Tensor, between: torch.Tensor, k: torch.Tensor, phases: torch.Tensor):
+    """Final states ``(B, n)`` for a few samples (no autograd): per-sample layer matrices
+    ``T_l = K_l D_c F D_b F' D_a`` multiplied pairwise (``log2 L`` batched products, not ``L``)."""
+    n_layers = k.shape[0]
+    n_enc = between.shape[0] + 1
+    batch, n = phases.shape[1:]
+    d = phases.view(n_layers, n_enc, batch, n).transpose(1, 2)  # (L, B, n_enc, n)
+    mats = None
+    for j in range(n_enc):
+        nxt = between[j] if j < n_enc - 1 else k.unsqueeze(1)
+        dj = d[:, :, j]
+        mats = nxt * dj.unsqueeze(-2) if mats is None else nxt @ (dj.unsqueeze(-1) * mats)
+    while mats.shape[0] > 1:  # later layers on the left
+        m = mats.shape[0]
+        pairs = torch.matmul(mats[1 : m - m % 2 : 2], mats[0 : m - m % 2 : 2])
+        mats = torch.cat((pairs, mats[m - 1 :]), 0) if m % 2 else pairs
+    return mats[0] @ start
 
 
 class DenseChain(torch.autograd.Function):
-    """Final states ``(D, B)`` of the dense method, with a hand-written backward.
+    """Basis-state probabilities ``|psi_k|^2`` ``(B, n)`` of the dense method's final states,
+    with a hand-written backward.
 
-    Inputs: ``theta (L+1, Q, 3)``, the encoding angles ``phi (L, Q, n_enc, B)``, then the fixed
-    plan (encoding, chunks, fixed chunk matrices, the last chunk's bases, the layer basis, the
-    basis changes and readout signs of the gradient).  Differentiable in ``theta`` and ``phi``.
+    Inputs: ``theta (L+1, Q, 3)``, ``input_scale (L, Q, n_enc)`` and the features each encoding
+    rotation reads, ``feats (n_enc, B, Q)`` (see :func:`dense_angles`), then the plan's complex
+    ``between, upar_monomials, hadamard, hadamard_cz, theta_forms`` and real ``cz,
+    phase_map, phase_odd, phase_grad_map`` (see :class:`DensePlan`).  Differentiable in ``theta``,
+    ``input_scale`` and ``feats``.
 
-    Backward: the adjoint chain costs two operations per chunk.  Every parameter is a rotation
-    angle, and the derivative of a rotation gate can be moved to the end of its qubit's gates in
-    that layer: ``d psi_c / d alpha = 1/2 R(-i n.sigma_q) psi_c`` with ``psi_c`` the state just
-    before the layer's CZ ring (``CZ psi_l``) and ``n`` the gate's axis rotated by the later gates
-    on that qubit.  So one set of bilinear forms ``1/2 <g_c, R(-i sigma_q) psi_c>`` (sigma = X, Y,
-    Z; all read off one basis change per Pauli) gives the gradients of ``theta`` (summed over the
-    batch) and of ``phi`` (per sample); no matrix gradient is ever formed.
+    Forward: ``L * n_enc`` steps ``psi <- M_i (D_i psi)``, one complex broadcast product and one
+    ``n x n`` matmul each, on states stored as rows ``(B, n)`` (so the phases come out of one
+    matmul in place), keeping the state after every matmul.
+
+    Backward: with PyTorch's convention for complex gradients (``g = dL/dRe + i dL/dIm``) the
+    adjoint runs back as ``g <- conj(D_i) M_i^H g``; we run its conjugate ``h = conj(g)``, which
+    needs no conjugated copies: ``h <- D_i (M_i^T h)``.  A phase angle's gradient is
+    ``1/2 sum_k z_q(k) Im(h_k psi_k)`` at its diagonal, for all steps in one product.  A
+    ``theta`` angle's derivative is a Pauli generator moved to the end of its qubit's ``U_par``:
+    ``1/2 Re tr((-i n.sigma_q) C_l)``, with ``C_l`` the batch-summed cross matrix just after
+    ``U_par(theta_l)``, read off the stored states and adjoints after ``K_l`` (one batched product)
+    by a fixed linear map (``theta_forms``).  No matrix gradient is formed.  The step buffers are
+    pooled (taken by the forward, given back by its backward).
     """
 
     @staticmethod
-    def forward(ctx, theta, phi, encoding, chunks, fixed_h, fixed_ht, last_h, last_a, layer_b, z_half, x_basis, gen_cz):  # noqa: D102
-        quats = param_quaternions(theta)
-        w_all = dense_layer_matrices(quats, layer_b)
-        psi0, W = w_all[0][:, 0].contiguous(), w_all[1:]
-        coefs = _chunk_coefs(phi, encoding, chunks)
-        m_last = last_chunk_matrices(W, last_h)
-        n_layers, d = W.shape[0], W.shape[1]
-        batch = phi.shape[-1]
-        if not any(ctx.needs_input_grad[:2]):
-            return dense_run(psi0, m_last, fixed_h, coefs)
-        both = psi0.new_empty(n_layers, 2, d, batch)  # layer outputs and, later, their adjoints
-        dense_run(psi0, m_last, fixed_h, coefs, both[:, 0])
-        ctx.save_for_backward(theta, W, psi0, phi, both, last_a, z_half, x_basis, gen_cz, *fixed_ht, *coefs)
-        ctx.encoding = encoding
-        ctx.n_fixed = len(fixed_ht)
-        return both[-1, 0].clone()
+    def forward(  # noqa: D102
+        ctx, theta, input_scale, feats, between, upar_monomials, hadamard, hadamard_cz,
+        theta_forms, cz, phase_map, phase_odd, phase_grad_map,
+    ):
+        start, k = dense_fixed_matrices(theta, upar_monomials, hadamard, hadamard_cz, cz)
+        phi, slope = dense_angles(input_scale, feats, any(ctx.needs_input_grad[1:3]))
+        n_layers, n_enc, batch, n_qubits = phi.shape
+        n_steps, n = n_layers * n_enc, 2**n_qubits
+        dtype, device = start.dtype, start.device
+        # the phases, and the states at the start and after each fixed matrix (the states after
+        # the diagonals are not kept: the phase gradients need only h_m psi_m, see backward)
+        shapes = ((n_steps, batch, n), (n_steps + 1, batch, n))
+        pooled = [_take_steps(shape, dtype, device) for shape in shapes]
+        (phases, phases_l), (states, states_l) = pooled
+        dense_phases(phi, phase_map, phase_odd, out=phases)
+        psi = states_l[0]
+        psi.copy_(start.expand(batch, n))
+        scratch = phases.new_empty(batch, n)  # reused by every step: stays in the L1 cache
+        mats_t = _step_matrices(between.mT.contiguous(), k.mT.contiguous())
+        for d, m_t, out in zip(phases_l, mats_t, states_l[1:]):
+            torch.mul(d, psi, out=scratch)
+            psi = torch.mm(scratch, m_t, out=out)  # (a transposed view would cost 50% more)
+        ctx.save_for_backward(theta, input_scale, feats, k, between, theta_forms, phase_grad_map)
+        ctx.slope = slope  # (an intermediate)
+        ctx.pooled = pooled
+        return psi.real.square() + psi.imag.square()
 
     @staticmethod
+    @torch.autograd.function.once_differentiable
     def backward(ctx, grad):  # noqa: D102
-        saved = ctx.saved_tensors
-        theta, W, psi0, phi, both, last_a, z_half, x_basis, gen_cz = saved[:9]
-        fixed_ht = saved[9 : 9 + ctx.n_fixed]
-        coefs = saved[9 + ctx.n_fixed :]
-        gouts = both[:, 1]
-        n_layers, _, d, batch = both.shape
-        n_chunks = len(coefs)
-        mt_last = last_chunk_matrices_t(W, last_a)
-        gouts_l = gouts.unbind(0)
-        g = gouts_l[n_layers - 1]
-        g.copy_(grad)
-        last = mt_last.unbind(0)
-        per_layer = list(zip(*(c.unbind(0) for c in coefs)))
-        mats = list(fixed_ht)
-        bufs = [grad.new_empty(c.shape[1], d, batch) for c in coefs]
-        flat = [b.view(-1, batch) for b in bufs]
-        for l in range(n_layers - 1, -1, -1):
-            cs = per_layer[l]
-            torch.mul(cs[-1], g, out=bufs[-1])
-            if n_chunks == 1:
-                g = torch.mm(last[l], flat[-1], out=gouts_l[l - 1]) if l > 0 else torch.mm(last[l], flat[-1])
-                continue
-            g = torch.mm(last[l], flat[-1])
-            for k in range(n_chunks - 2, -1, -1):
-                torch.mul(cs[k], g, out=bufs[k])
-                g = torch.mm(mats[k], flat[k], out=gouts_l[l - 1]) if (k == 0 and l > 0) else torch.mm(mats[k], flat[k])
-        return DenseChain._frame_gradients(ctx, theta, W, psi0, phi, g.sum(1), both, z_half, x_basis, gen_cz)
-
-    @staticmethod
-    def _frame_gradients(ctx, theta, W, psi0, phi, g0, both, z_half, enc_bases, gen_cz):
-        """Encoding-angle gradients just before ``W_l`` (where the encoding's own axes apply:
-        one basis change per Pauli, folded into ``W_l^T``), ``theta``'s from the batch-summed
-        cross matrices ``sum_b g psi^T`` (one small matmul per layer)."""
-        n_layers, _, d, batch = both.shape
-        n_q, n = theta.shape[1], d // 2
-        n_s = enc_bases.shape[0]
-        outs, gouts = both[:, 0], both[:, 1]
-        g_theta = g_phi = None
+        theta, input_scale, feats, k, between, theta_forms, phase_grad_map = ctx.saved_tensors
+        pooled = ctx.pooled
+        if pooled is None:
+            raise RuntimeError(
+                "DenseChain: expected one backward per forward (its stored states are released "
+                "after the first); got a second (retain_graph=True is not supported)"
+            )
+        ctx.pooled = None
+        (phases, phases_l), (states, states_l) = pooled
+        n_steps, batch, n = phases.shape
+        n_layers, n_enc = k.shape[0], between.shape[0] + 1
+        # h: the conjugated adjoint at the start and after each fixed matrix
+        pooled.append(_take_steps(states.shape, states.dtype, states.device))
+        h_all, h_l = pooled[2]
+        # d|psi|^2 = 2 Re(conj(psi) dpsi): g = 2 psi grad, h = conj(g)
+        h = torch.conj_physical(states_l[-1], out=h_l[n_steps]).mul_(grad).mul_(2)
+        scratch = phases.new_empty(batch, n)
+        mats = _step_matrices(between, k)
+        for m, d, out in zip(reversed(mats), reversed(phases_l), reversed(h_l[:-1])):
+            torch.mm(h, m, out=scratch)
+            h = torch.mul(d, scratch, out=out)
+        g_theta = g_scale = g_feats = None
         if ctx.needs_input_grad[0]:
-            cross = torch.bmm(gouts, outs.transpose(1, 2)).view(n_layers, -1)  # sum_b g psi^T
-            cross0 = torch.outer(g0, psi0).view(1, -1)
-            hs = (torch.cat((cross0, cross), 0) @ gen_cz.t()).view(n_layers + 1, 3, n_q)
-            g_theta = _theta_gradient(theta, hs.transpose(1, 2))
-        if ctx.needs_input_grad[1]:
-            # V_sigma W_l^T for all sigma and l with one matmul: (S*D, D) @ (D, L*D)
-            k = enc_bases.reshape(n_s * d, d) @ W.permute(2, 0, 1).reshape(d, n_layers * d)
-            k = k.view(n_s * d, n_layers, d).transpose(0, 1)  # (L, S*D, D)
-            vu = torch.matmul(k.unsqueeze(1), both).view(n_layers, 2, n_s, 2, n, batch)
-            v, u = vu[:, 0], vu[:, 1]
-            h = torch.matmul(z_half[:n_s], u[:, :, 0] * v[:, :, 1] - u[:, :, 1] * v[:, :, 0])
-            if ctx.encoding == "rx":
-                g_phi = h[:, 0].unsqueeze(2)  # (L, Q, 1, B)
-            else:
-                hx, hy, hz = h.unbind(1)  # (L, Q, B) each
-                cos, sin = torch.cos(phi), torch.sin(phi)
-                _, cb, cc = cos.unbind(2)
-                _, sb, sc = sin.unbind(2)
-                g_c = hx
-                g_b = cc * hy + sc * hz
-                g_a = cb * hx + sb * (sc * hy - cc * hz)
-                g_phi = torch.stack((g_a, g_b, g_c), 2)
-        return (g_theta, g_phi) + (None,) * 10
+            # X_l = sum_b psi g^H = sum_b psi h^T at the start and after every K_l
+            cross = torch.bmm(states[::n_enc].transpose(1, 2), h_all[::n_enc])  # (L+1, n, n)
+            hs = torch.bmm(cross.view(n_layers + 1, 1, n * n), theta_forms).real  # (L+1, 1, 3Q)
+            g_theta = _theta_gradient(theta, hs.view(n_layers + 1, 3, -1).transpose(1, 2))
+        if ctx.needs_input_grad[1] or ctx.needs_input_grad[2]:
+            # h psi just after diagonal i equals (h psi) just before it: h_l[i] * states_l[i]
+            w = torch.mul(h_all[:-1], states[:-1], out=phases)
+            g_phi = torch.view_as_real(w).view(-1, 2 * n) @ phase_grad_map  # (n_steps * B, Q)
+            g_x = g_phi.view(n_layers, n_enc, batch, -1).mul_(ctx.slope)  # d L / d (lambda s)
+            if ctx.needs_input_grad[1]:
+                g_scale = (g_x * feats).sum(2).transpose(1, 2)  # (L, Q, n_enc)
+            if ctx.needs_input_grad[2]:
+                g_feats = (g_x * input_scale.transpose(1, 2).unsqueeze(2)).sum(0)  # (n_enc, B, Q)
+        for entry in pooled:
+            _give_steps(entry)
+        return (g_theta, g_scale, g_feats) + (None,) * 9
 
 
 def _theta_gradient(theta: torch.Tensor, hs: torch.Tensor) -> torch.Tensor:
-    """``d L / d theta`` from ``hs (L+1, Q, 3) = 1/2 <g_c, R(-i sigma_q) psi_c>`` (summed over
-    the batch): the axes of RX(t0), RY(t1), RZ(t2) at the end of U_par are R_z R_y x, R_z y, z."""
+    """``d L / d theta`` from ``hs (L+1, Q, 3) = 1/2 Re <g_c, (-i sigma_q) psi_c>`` (summed over
+    the batch, just after U_par): the axes of RX(t0), RY(t1), RZ(t2) moved to the end of U_par
+    are R_z(t2) R_y(t1) x = (c1 c2, c1 s2, -s1), R_z(t2) y = (-s2, c2, 0) and z."""
     c1, s1 = torch.cos(theta[..., 1]), torch.sin(theta[..., 1])
     c2, s2 = torch.cos(theta[..., 2]), torch.sin(theta[..., 2])
     hx, hy, hz = hs.unbind(-1)
-    return torch.stack((c2 * c1 * hx + s2 * c1 * hy - s1 * hz, c2 * hy - s2 * hx, hz), -1)
+    return torch.stack((c1 * (c2 * hx + s2 * hy) - s1 * hz, c2 * hy - s2 * hx, hz), -1)
 
 
 # --------------------------------------------------------------------------------------------
@@ -543,28 +556,6 @@ def _partial_trace_strings(m: int) -> list[str]:
         c = "".join(col[i] if i == j else row[i] for i in range(m))
         out.append(f"...{row}{c}->...{row[j]}{col[j]}")
     return out
-
-
-_WORKSPACES: dict[tuple, list[torch.Tensor]] = {}
-_WORKSPACES_PER_KEY = 2
-
-
-def _take_workspace(shape, dtype, device) -> torch.Tensor:
-    """A buffer from the pool (reused so that large state buffers are not page-faulted in anew
-    on every call; a fresh 6 MB state costs about 1 ms of page faults on a CPU)."""
-    free = _WORKSPACES.get((tuple(shape), dtype, str(device)))
-    return free.pop() if free else torch.empty(shape, dtype=dtype, device=device)
-
-
-def _give_workspace(t: torch.Tensor) -> None:
-    free = _WORKSPACES.setdefault((tuple(t.shape), t.dtype, str(t.device)), [])
-    if len(free) < _WORKSPACES_PER_KEY:
-        free.append(t)
-
-
-def clear_workspaces() -> None:
-    """Release the pooled state buffers of the grouped method."""
-    _WORKSPACES.clear()
 
 
 CACHE_CHUNK_BYTES = 1 << 19
