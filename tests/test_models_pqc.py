@@ -361,3 +361,15 @@ def test_one_qubit_circuit():
         torch.testing.assert_close(q, q_ref, atol=1e-12, rtol=1e-10)
         for a, b in zip(g, g_ref):
             torch.testing.assert_close(a, b, atol=1e-12, rtol=1e-10)
+
+
+def test_dense_buffer_pool_stays_bounded():
+    """Training with many batch sizes must not keep a pooled buffer set for each of them."""
+    from qdrl_torchrl.models import simulator as sim
+
+    net = ReuploadingPQC(3, 2, "pqc1", 3, 3)
+    for batch in range(1, 3 * sim._DENSE_POOL_SHAPES):
+        net(torch.randn(batch, 3)).sum().backward()
+    shapes = [k for k in sim._WORKSPACES if k[-1] == "steps"]
+    assert 0 < len(shapes) <= sim._DENSE_POOL_SHAPES
+    assert all(len(sim._WORKSPACES[k]) <= sim._DENSE_POOL for k in shapes)

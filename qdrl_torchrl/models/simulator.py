@@ -229,12 +229,18 @@ def _take_steps(shape, dtype, device) -> tuple[torch.Tensor, tuple[torch.Tensor,
 
 def _give_steps(entry: tuple[torch.Tensor, tuple[torch.Tensor, ...]]) -> None:
     t = entry[0]
-    free = _WORKSPACES.setdefault((tuple(t.shape), t.dtype, str(t.device), "steps"), [])
+    key = (tuple(t.shape), t.dtype, str(t.device), "steps")
+    if key not in _WORKSPACES:
+        shapes = [k for k in _WORKSPACES if k[-1] == "steps"]
+        if len(shapes) >= _DENSE_POOL_SHAPES:  # many batch sizes: forget the oldest shape
+            del _WORKSPACES[shapes[0]]
+    free = _WORKSPACES.setdefault(key, [])
     if len(free) < _DENSE_POOL:
         free.append(entry)
 
 
 _DENSE_POOL = 4  # buffers of one shape kept: a forward holds 2, its backward 1 more
+_DENSE_POOL_SHAPES = 8  # shapes kept (a training run uses one or two batch sizes)
 
 
 # --------------------------------------------------------------------------------------------
