@@ -212,7 +212,7 @@ def _give_workspace(t: torch.Tensor) -> None:
 
 
 def clear_workspaces() -> None:
-    """Release the pooled state buffers of the grouped method."""
+    """Release the pooled state buffers of both methods."""
     _WORKSPACES.clear()
 
 
@@ -283,9 +283,9 @@ class DensePlan:
     leading ``H^Q`` (see :func:`dense_fixed_matrices`).
 
     Every stored entry is exact in float32 (dyadic rationals: see the Hadamards below), so
-    ``module.double()`` loses nothing.  Complex
-    matrices are stored as ``view_as_real`` pairs, so that ``.double()``/``.float()`` cast them
-    like any other buffer; :meth:`named_tensors` gives float64.
+    ``module.double()`` loses nothing.  Complex matrices are stored as ``view_as_real`` pairs, so
+    that ``.double()``/``.float()`` cast them like any other buffer; :meth:`named_tensors` gives
+    float64.
     """
 
     COMPLEX = ("between", "hadamard", "hadamard_cz", "theta_forms", "upar_monomials")
