@@ -22,8 +22,6 @@
 
 # %%
 # %matplotlib inline
-import os
-from pathlib import Path
 
 import matplotlib.pyplot as plt
 import pandas as pd
@@ -35,6 +33,7 @@ from qdrl_torchrl.analysis import (
     dyn_stats_table,
     dynamic_statistics,
     load_sweep,
+    notebook_sweep_root,
     wallclock_statistics,
     wallclock_table,
 )
@@ -43,9 +42,7 @@ from qdrl_torchrl.analysis import figures
 pd.set_option("display.width", 200)
 pd.set_option("display.max_columns", 40)
 
-ROOT = Path(os.environ.get("QDRL_SWEEP_ROOT", "runs/"))
-if not ROOT.is_absolute() and not ROOT.is_dir() and (Path("..") / ROOT).is_dir():
-    ROOT = Path("..") / ROOT  # the notebook runs in analysis/; relative roots mean the repo root
+ROOT = notebook_sweep_root()  # $QDRL_SWEEP_ROOT, else runs/ (relative: the repo root's)
 print("sweep root:", ROOT.resolve())
 
 # %%

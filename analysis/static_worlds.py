@@ -26,8 +26,6 @@
 
 # %%
 # %matplotlib inline
-import os
-from pathlib import Path
 
 import matplotlib.pyplot as plt
 import pandas as pd
@@ -36,6 +34,7 @@ from IPython.display import Markdown, display
 from qdrl_torchrl.analysis import (
     best_configurations,
     load_sweep,
+    notebook_sweep_root,
     results_comparison_table,
     results_table,
     scaling_comparison_table,
@@ -50,9 +49,7 @@ from qdrl_torchrl.analysis import figures
 pd.set_option("display.width", 200)
 pd.set_option("display.max_columns", 40)
 
-ROOT = Path(os.environ.get("QDRL_SWEEP_ROOT", "runs/"))
-if not ROOT.is_absolute() and not ROOT.is_dir() and (Path("..") / ROOT).is_dir():
-    ROOT = Path("..") / ROOT  # the notebook runs in analysis/; relative roots mean the repo root
+ROOT = notebook_sweep_root()  # $QDRL_SWEEP_ROOT, else runs/ (relative: the repo root's)
 print("sweep root:", ROOT.resolve())
 
 # %% [markdown]

@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -37,6 +38,7 @@ import pandas as pd
 import yaml
 
 __all__ = [
+    "notebook_sweep_root",
     "RUN_COLUMNS",
     "EVAL_COLUMNS",
     "SweepData",
@@ -123,6 +125,16 @@ class SweepData:
 
 
 # ----------------------------------------------------------------------------- discovery
+
+
+def notebook_sweep_root(default: str = "runs/") -> Path:
+    """The sweep root of the analysis notebooks: ``$QDRL_SWEEP_ROOT`` (else ``default``).  The
+    notebooks run in ``analysis/``, so a relative root that is not found there but is found one
+    level up means the repository root's."""
+    root = Path(os.environ.get("QDRL_SWEEP_ROOT", default))
+    if not root.is_absolute() and not root.is_dir() and (Path("..") / root).is_dir():
+        root = Path("..") / root
+    return root
 
 
 def find_run_dirs(root: str | Path) -> list[Path]:
