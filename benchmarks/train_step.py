@@ -22,8 +22,7 @@ import numpy as np
 import torch
 from hydra import compose, initialize_config_dir
 
-from qdrl_torchrl.config_checks import CONF_DIR
-from qdrl_torchrl.train import settings_from_config
+from qdrl_torchrl.config import CONF_DIR, to_config
 from qdrl_torchrl.training.environments import make_gym_env
 from qdrl_torchrl.training.loop import train
 
@@ -50,15 +49,15 @@ def measure(world: str, arch: str, iterations: int) -> dict:
                  "env.solved_threshold=null"]
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
         cfg = compose("config", overrides=overrides)
-    settings = settings_from_config(cfg, seed=0)
+    config = to_config(cfg)
     with tempfile.TemporaryDirectory() as tmp:
-        result = train(settings, Path(tmp))
+        result = train(config, Path(tmp))
     phase = result["phase_s"]
     # the random-fill frames are in phase["env"] too: scale them out by their share of steps
-    per_step_env = phase["env"] / (iterations + settings.init_random_frames)
+    per_step_env = phase["env"] / (iterations + config.init_random_frames)
     env_total = per_step_env * iterations
-    bare = bare_env_ms(settings.kind, settings.gym_id) * iterations / 1e3
-    fill_s = per_step_env * settings.init_random_frames
+    bare = bare_env_ms(config.env.kind, config.env.gym_id) * iterations / 1e3
+    fill_s = per_step_env * config.init_random_frames
     total = result["wall_time_s"] - fill_s
     return {
         "world": world, "arch": arch, "params": result["params"],

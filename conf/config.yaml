@@ -1,9 +1,14 @@
-# Main config of `python -m qdrl_torchrl.train`.
+# Main config of `python -m qdrl_torchrl.train`; its typed schema is qdrl_torchrl/config.py.
 # Example: python -m qdrl_torchrl.train arch=pqc1 layers=36 env=5x5 seed=3
+# Groups by pipeline part: env/ (the world), arch/ (the Q-function), algo/ (double DQN), and
+# paper/<env> (only what the paper changes for that world; picked by the env's name).
 defaults:
-  - arch: pqc1          # nn | pqc1 | pqc3   (sets layers or units from the env's defaults)
-  - env: 3x3            # 3x3 | 4x4 | 5x5 | dynamic | frozenlake | cartpole
+  - schema              # the typed schema (registered by qdrl_torchrl/config.py)
   - _self_
+  - arch: pqc1          # nn | pqc1 | pqc3   (sized by layers=L or units=[u1,u2])
+  - env: 3x3            # 3x3 | 4x4 | 5x5 | dynamic | frozenlake | cartpole
+  - algo: dqn           # double DQN with the paper's static-world settings
+  - optional paper: ${env}
   - override hydra/job_logging: none
   - override hydra/hydra_logging: none
 
@@ -11,11 +16,13 @@ seed: null              # null: drawn from the OS at start, always logged in met
 torch_threads: 1        # one thread per run: small nets are 20-60x slower with one per core
 device: cpu             # the learner's device; "cuda" works when a GPU is present
 
-# Budget: defaults to the env's paper values; override for quick runs.
-max_iterations: ${env.max_iterations}
-init_random_frames: ${env.init_random_frames}
+# Budget (the paper's static-world values; paper/<env>.yaml changes them per world).
+max_iterations: 50000
+init_random_frames: 5000
+eval:
+  every: 100            # iterations between greedy evaluations (and one at iteration 0)
+  episodes: 10          # episodes per evaluation
 
-loss: huber             # huber (released code) | l2 (paper's text)
 log_every: 100          # iterations between train/* and time/* scalars
 checkpoint_every: 1000  # iterations between checkpoints (also one at the end)
 progress: auto          # auto: a tqdm bar on a terminal only | true | false

@@ -11,10 +11,9 @@ import sys
 from pathlib import Path
 
 import torch
-from omegaconf import OmegaConf
 from tensordict import TensorDict
 
-from qdrl_torchrl.config_checks import ConfigError
+from qdrl_torchrl.config import ConfigError, load_run_config
 
 KEYS = ("run_dir", "episodes", "seed", "out")
 
@@ -56,11 +55,10 @@ def greedy_actions(actor, env, seed: int, max_steps: int) -> list[int]:
 
 
 def main(argv: list[str] | None = None) -> dict:
-    from qdrl_torchrl.train import settings_from_config
     from qdrl_torchrl.training.checkpoint import load_checkpoint
     from qdrl_torchrl.training.environments import close_env, make_env, make_eval_env, make_gym_env
     from qdrl_torchrl.training.evaluation import eval_mode, evaluate
-    from qdrl_torchrl.training.loop import build_agent
+    from qdrl_torchrl.training.loop import build_agent, world_is_static
 
     try:
         opts = parse_args(sys.argv[1:] if argv is None else argv)
@@ -68,31 +66,36 @@ def main(argv: list[str] | None = None) -> dict:
         print(f"error: {exc}", file=sys.stderr)
         sys.exit(2)
     run_dir = Path(opts["run_dir"])
-    cfg = OmegaConf.load(run_dir / "config.yaml")
+    try:
+        cfg = load_run_config(run_dir / "config.yaml")
+    except ConfigError as exc:
+        print(f"error: {run_dir / 'config.yaml'}: {exc}", file=sys.stderr)
+        sys.exit(2)
     torch.set_num_threads(cfg.torch_threads)
-    s = settings_from_config(cfg, seed=cfg.seed)
-    env = make_env(s.kind, s.gym_id, max_episode_steps=s.max_episode_steps, progress_margin=s.progress_margin)
-    agent = build_agent(s, env)
+    world = cfg.env
+    env = make_env(world.kind, world.gym_id, max_episode_steps=world.max_episode_steps,
+                   progress_margin=world.progress_margin)
+    agent = build_agent(cfg, env)
     env.close()
     agent.loss_module.load_state_dict(load_checkpoint(run_dir / "checkpoint.pt")["loss_module"])
-    episodes = opts.get("episodes", s.eval_episodes)
-    mode = eval_mode(s.kind, s.static_world)
-    eval_env = make_eval_env(s.kind, s.gym_id, n_envs=1 if mode == "single-deterministic" else episodes,
-                             max_episode_steps=s.max_episode_steps, progress_margin=s.progress_margin)
-    result = evaluate(eval_env, agent.actor, n_episodes=episodes, max_steps=s.max_episode_steps, mode=mode,
+    episodes = opts.get("episodes", cfg.eval.episodes)
+    mode = eval_mode(world.kind, world_is_static(world))
+    eval_env = make_eval_env(world.kind, world.gym_id, n_envs=1 if mode == "single-deterministic" else episodes,
+                             max_episode_steps=world.max_episode_steps, progress_margin=world.progress_margin)
+    result = evaluate(eval_env, agent.actor, n_episodes=episodes, max_steps=world.max_episode_steps, mode=mode,
                       seed=opts.get("seed", 0))
     close_env(eval_env)
     print(f"{run_dir.name}: greedy reward {result.reward_mean:.3f} +- {result.reward_std:.3f} over {episodes} "
           f"episodes ({mode}); goal reached in {result.goals:.0f}; mean length {result.length_mean:.1f}")
     if "out" in opts:
-        if s.kind != "turtlebot":
+        if world.kind != "turtlebot":
             print("error: out= draws Turtlebot worlds only", file=sys.stderr)
             sys.exit(2)
         from qdrl_torchrl.envs.render import draw
 
-        gym_env = make_gym_env(s.kind, s.gym_id, max_episode_steps=s.max_episode_steps,
-                               progress_margin=s.progress_margin)
-        actions = greedy_actions(agent.actor, gym_env, opts.get("seed", 0), s.max_episode_steps)
+        gym_env = make_gym_env(world.kind, world.gym_id, max_episode_steps=world.max_episode_steps,
+                               progress_margin=world.progress_margin)
+        actions = greedy_actions(agent.actor, gym_env, opts.get("seed", 0), world.max_episode_steps)
         gym_env.close()
         draw(cfg.env.name, opts["out"], actions, seed=opts.get("seed", 0))
         print(f"trajectory of {len(actions)} actions written to {opts['out']}")

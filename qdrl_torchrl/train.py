@@ -1,13 +1,15 @@
 """Train one double-DQN agent: ``python -m qdrl_torchrl.train arch=pqc1 layers=36 env=5x5``.
 
-The only place that sees the Hydra config: it checks it, fixes the seed, makes the run
-directory and hands plain settings to ``qdrl_torchrl.training.loop.train``. Rerunning the same
-command (same seed) skips a complete run and resumes an interrupted one from its checkpoint.
+The only place that sees the Hydra config: it checks it (``qdrl_torchrl.config``), fixes the
+seed, makes the run directory and hands the typed ``Config`` to ``training.loop.train``.
+Rerunning the same command (same seed) skips a complete run and resumes an interrupted one from
+its checkpoint.
 Multirun sweeps: ``python -m qdrl_torchrl.train -m +sweep=static_3x3`` (see ``conf/sweep``).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import secrets
 import sys
 from pathlib import Path
@@ -16,9 +18,8 @@ import hydra
 import torch
 from omegaconf import DictConfig, OmegaConf
 
-from qdrl_torchrl.config_checks import ConfigError, check_config, check_overrides
+from qdrl_torchrl.config import CONF_DIR, ConfigError, check_overrides, to_config
 
-CONF_DIR = str(Path(__file__).resolve().parent.parent / "conf")
 # Keys that do not change what a run computes: a resumed run may differ in them.
 VOLATILE_KEYS = ("progress", "out_dir", "run_dir", "torch_threads")
 
@@ -26,28 +27,6 @@ VOLATILE_KEYS = ("progress", "out_dir", "run_dir", "torch_threads")
 def fail(message: str) -> None:
     print(f"error: {message}", file=sys.stderr)
     sys.exit(2)
-
-
-def settings_from_config(cfg: DictConfig, seed: int):
-    """The loop's plain settings from the (checked) config."""
-    from qdrl_torchrl.training.loop import TrainSettings
-
-    env, arch = cfg.env, cfg.arch
-    progress = sys.stderr.isatty() if cfg.progress == "auto" else bool(cfg.progress)
-    return TrainSettings(
-        kind=env.kind, gym_id=env.gym_id, static_world=env.name != "dynamic",
-        max_episode_steps=env.max_episode_steps, progress_margin=env.progress_margin,
-        arch=arch.name, layers=cfg.layers, units=None if cfg.units is None else list(cfg.units),
-        n_qubits=env.n_qubits, readout=env.readout, backend=arch.backend,
-        seed=seed, max_iterations=cfg.max_iterations, init_random_frames=cfg.init_random_frames,
-        eval_every=env.eval_every, eval_episodes=env.eval_episodes,
-        solved_threshold=env.solved_threshold,
-        eps_start=env.eps.start, eps_min=env.eps.min, eps_factor=env.eps.factor, eps_every=env.eps.every,
-        buffer_size=env.buffer_size, batch_size=env.batch_size,
-        target_update_every=env.target_update_every, gamma=env.gamma,
-        lr=OmegaConf.to_container(env.lr), loss=cfg.loss, device=cfg.device,
-        log_every=cfg.log_every, checkpoint_every=cfg.checkpoint_every, progress=progress,
-    )
 
 
 def prepare_run_dir(cfg: DictConfig) -> tuple[Path, int, DictConfig]:
@@ -80,25 +59,25 @@ def run(cfg: DictConfig) -> dict | None:
     """Run (or resume, or skip) the run the config describes; returns its summary."""
     from qdrl_torchrl.training import run_files
     from qdrl_torchrl.training.evaluation import eval_mode
-    from qdrl_torchrl.training.loop import train
+    from qdrl_torchrl.training.loop import train, world_is_static
 
-    check_config(cfg)
-    torch.set_num_threads(cfg.torch_threads)
+    config = to_config(cfg)
+    torch.set_num_threads(config.torch_threads)
     run_dir, seed, resolved = prepare_run_dir(cfg)
     done = run_files.read_summary(run_dir)
     if done is not None:
         print(f"complete already, skipped: {run_dir}")
         return done
-    settings = settings_from_config(cfg, seed)
+    config = dataclasses.replace(config, seed=seed)
     run_dir.mkdir(parents=True, exist_ok=True)
     if not (run_dir / run_files.CONFIG).is_file():
         run_files.write_atomic(run_dir / run_files.CONFIG, OmegaConf.to_yaml(resolved))
-    meta = run_files.make_meta(seed, run_dir.name, eval_mode(settings.kind, settings.static_world))
+    meta = run_files.make_meta(seed, run_dir.name, eval_mode(config.env.kind, world_is_static(config.env)))
     meta_path = run_dir / run_files.META
     if not meta_path.is_file():
         run_files.write_json(meta_path, meta)
     print(f"run {run_dir.name}: logs in {run_dir}")
-    result = train(settings, run_dir)
+    result = train(config, run_dir)
     summary = {
         "arch": cfg.arch.name, "env": cfg.env.name,
         "size": run_files.size_label(cfg.arch.name, cfg.layers, cfg.units),
@@ -113,7 +92,7 @@ def run(cfg: DictConfig) -> dict | None:
     return summary
 
 
-@hydra.main(version_base="1.3", config_path=CONF_DIR, config_name="config")
+@hydra.main(version_base="1.3", config_path=str(CONF_DIR), config_name="config")
 def hydra_main(cfg: DictConfig) -> None:
     try:
         run(cfg)
@@ -121,11 +100,40 @@ def hydra_main(cfg: DictConfig) -> None:
         fail(str(exc))
 
 
-def main() -> None:
-    from hydra._internal.utils import get_args_parser
+def command_line_overrides(argv: list[str]) -> list[str]:
+    """The ``key=value`` overrides among Hydra's command-line arguments (flags start with -)."""
+    return [arg for arg in argv if "=" in arg and not arg.startswith("-")]
+
+
+def check_command_line(argv: list[str]) -> None:
+    """Refuse bad overrides before Hydra runs: malformed, unknown keys and choices, and (for a
+    single run) anything that does not compose or check, so the error is one line."""
+    overrides = command_line_overrides(argv)
+    check_overrides(overrides)
+    if any(arg.startswith("-") for arg in argv):
+        return  # -m, --help, --cfg ...: Hydra's own modes
+    from hydra import compose, initialize_config_dir
 
     try:
-        check_overrides(get_args_parser().parse_known_args(sys.argv[1:])[0].overrides)
+        with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+            cfg = compose("config", overrides=overrides)
+    except Exception as exc:  # Hydra's composition errors
+        raise ConfigError(one_line(exc)) from None
+    to_config(cfg)
+
+
+def one_line(exc: Exception) -> str:
+    """Hydra's "Error merging override k=v" + OmegaConf's reason as one line."""
+    text = f"{exc}\n{exc.__cause__}" if exc.__cause__ is not None else str(exc)
+    lines = [ln.strip() for ln in text.strip().splitlines() if ln.strip() and not ln.startswith(" ")]
+    if len(lines) > 1 and lines[0].startswith("Error merging override "):
+        return f"{lines[0].removeprefix('Error merging override ')} is not allowed: {lines[1]}"
+    return lines[0] if lines else type(exc).__name__
+
+
+def main() -> None:
+    try:
+        check_command_line(sys.argv[1:])
     except ConfigError as exc:
         fail(str(exc))
     hydra_main()

@@ -8,7 +8,7 @@ import pytest
 from hydra import compose, initialize_config_dir
 
 from conftest import run_module
-from qdrl_torchrl.config_checks import CONF_DIR
+from qdrl_torchrl.config import CONF_DIR
 from qdrl_torchrl.train import run
 
 
@@ -17,7 +17,7 @@ def trained(tmp_path_factory):
     out = tmp_path_factory.mktemp("runs")
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
         cfg = compose("config", overrides=["env=3x3", "+model=pqc1-L12", "seed=4", f"out_dir={out}",
-                                            "max_iterations=50", "init_random_frames=64", "env.eval_every=25",
+                                            "max_iterations=50", "init_random_frames=64", "eval.every=25",
                                             "progress=false"])
     summary = run(cfg)
     return out / "3x3-pqc1-L12-seed4", summary

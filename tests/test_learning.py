@@ -10,7 +10,7 @@ from __future__ import annotations
 import pytest
 from hydra import compose, initialize_config_dir
 
-from qdrl_torchrl.config_checks import CONF_DIR
+from qdrl_torchrl.config import CONF_DIR
 from qdrl_torchrl.train import run
 
 

@@ -20,7 +20,10 @@ BAD_INPUT = [
     (["arch=pqc1", "layers=0"], "layers=0 is out of range; expected an integer in 1..200"),
     (["arch=nn", "layers=36"], "layers=36 is for the PQCs"),
     (["arch=nn", "units=[16,8,4]"], "units=[16, 8, 4] is not allowed; expected two positive integers"),
-    (["arch=pqc1", "env=dynamic", "env.n_qubits=3"], "does not fit arch=pqc1"),
+    (["lyers=36"], "unknown key 'lyers'; did you mean 'layers'?"),
+    (["+lyers=36"], "unknown key 'lyers'; did you mean 'layers'?"),
+    (["layers=abc"], "layers=abc is not allowed"),
+    (["algo.loss=mse"], "algo.loss='mse' is not allowed; expected one of huber, l2"),
     (["layers=[1,"], "malformed override"),
     (["seed=abc"], "seed=abc is not allowed"),
 ]
@@ -50,7 +53,7 @@ def train_cmd(out: Path, *args: str) -> list[str]:
 
 
 RESUME_ARGS = ["env=3x3", "+model=nn-16x16", "seed=11", "max_iterations=700", "init_random_frames=100",
-               "env.eval_every=50", "checkpoint_every=300", "log_every=50"]
+               "eval.every=50", "checkpoint_every=300", "log_every=50"]
 
 
 @pytest.mark.slow

@@ -9,7 +9,7 @@ import pytest
 from hydra import compose, initialize_config_dir
 from omegaconf import OmegaConf
 
-from qdrl_torchrl.config_checks import CONF_DIR
+from qdrl_torchrl.config import CONF_DIR
 from qdrl_torchrl.train import run
 
 SUMMARY_KEYS = {"arch", "env", "size", "params", "seed", "solved", "steps_to_solve", "best_eval_reward",
@@ -48,7 +48,7 @@ def compose_cfg(*overrides):
 def test_short_run_writes_logs_and_summary(tmp_path, env, arch):
     sizes, params = SMOKE[env, arch]
     cfg = compose_cfg(f"env={env}", f"arch={arch}", *sizes, "seed=3", f"out_dir={tmp_path}",
-                      "max_iterations=30", "init_random_frames=64", "env.eval_every=15", "log_every=10",
+                      "max_iterations=30", "init_random_frames=64", "eval.every=15", "log_every=10",
                       "env.max_episode_steps=25", "progress=false")
     summary = run(cfg)
     run_dir = next(tmp_path.iterdir())

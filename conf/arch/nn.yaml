@@ -3,6 +3,5 @@
 # python -m qdrl_torchrl.train arch=nn units=[64,32]
 arch:
   name: nn
-  backend: fast         # unused by the NN; kept so every arch has the same keys
 layers: null
-units: ${env.default_units}
+units: ${oc.select:paper_sizes.nn,[256,128]}   # the world's paper size, else (256;128)

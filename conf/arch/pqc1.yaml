@@ -4,5 +4,5 @@
 arch:
   name: pqc1
   backend: fast         # fast (our batched simulator) | pennylane (slow, exact reference)
-layers: ${env.default_layers.pqc1}
+layers: ${oc.select:paper_sizes.pqc1,12}        # the world's paper size, else 12
 units: null

@@ -4,5 +4,5 @@
 arch:
   name: pqc3
   backend: fast
-layers: ${env.default_layers.pqc3}
+layers: ${oc.select:paper_sizes.pqc3,8}         # the world's paper size, else 8
 units: null

@@ -6,6 +6,7 @@ epsilon schedule -> evaluate (every ``eval_every``) -> log -> checkpoint (at epi
 
 from __future__ import annotations
 
+import dataclasses
 import random
 import sys
 import time
@@ -17,6 +18,7 @@ import torch
 from torchrl.record.loggers.csv import CSVLogger
 from tqdm import tqdm
 
+from qdrl_torchrl.config import Config, EnvConfig
 from qdrl_torchrl.models import make_qnet
 from qdrl_torchrl.training import checkpoint as ckpt
 from qdrl_torchrl.training.components import (
@@ -32,46 +34,6 @@ from qdrl_torchrl.training.environments import close_env, make_env, make_eval_en
 from qdrl_torchrl.training.evaluation import check_deterministic, eval_mode, eval_seed, evaluate
 from qdrl_torchrl.training.run_files import CHECKPOINT, truncate_scalars
 from qdrl_torchrl.training.schedule import epsilon_at
-
-
-@dataclass
-class TrainSettings:
-    """Everything the loop needs, as plain values (the entry point fills it from the config)."""
-
-    # environment
-    kind: str
-    gym_id: str
-    static_world: bool
-    max_episode_steps: int
-    progress_margin: float
-    # Q-function
-    arch: str
-    layers: int | None
-    units: list | None
-    n_qubits: int | None
-    readout: str
-    backend: str
-    # budget and protocol
-    seed: int
-    max_iterations: int
-    init_random_frames: int
-    eval_every: int
-    eval_episodes: int
-    solved_threshold: float | None
-    eps_start: float
-    eps_min: float
-    eps_factor: float
-    eps_every: int
-    buffer_size: int
-    batch_size: int
-    target_update_every: int
-    gamma: float
-    lr: dict = field(default_factory=dict)
-    loss: str = "huber"
-    device: str = "cpu"
-    log_every: int = 100
-    checkpoint_every: int = 1000
-    progress: bool = False
 
 
 @dataclass
@@ -103,19 +65,28 @@ class Agent:
     n_params: int
 
 
-def build_agent(s: TrainSettings, env) -> Agent:
+def world_is_static(env: EnvConfig) -> bool:
+    return env.name != "dynamic"
+
+
+def build_agent(cfg: Config, env) -> Agent:
     """The Q-network shaped from the env's specs, wrapped for acting and double-DQN learning."""
     n_features = env.observation_spec["observation"].shape[-1]
     n_actions = env.action_spec.space.n
-    quantum = s.arch != "nn"
-    qnet, n_params = make_qnet(s.arch, n_features, n_actions, layers=s.layers, units=s.units,
-                               n_qubits=s.n_qubits if quantum else None,
-                               readout=s.readout if quantum else "single", backend=s.backend)
-    actor = make_actor(qnet.to(s.device), env.action_spec)
-    policy = make_exploration_policy(actor, env.action_spec, s.eps_start)
-    loss_module = make_loss(actor, env.action_spec, gamma=s.gamma, loss=s.loss)
-    return Agent(actor, policy, loss_module, make_target_updater(loss_module, s.target_update_every),
-                 make_optimizer(actor, s.lr), n_params)
+    arch, algo = cfg.arch, cfg.algo
+    quantum = arch.name != "nn"
+    qnet, n_params = make_qnet(arch.name, n_features, n_actions, layers=cfg.layers, units=cfg.units,
+                               readout=arch.readout if quantum else "single", backend=arch.backend)
+    actor = make_actor(qnet.to(cfg.device), env.action_spec)
+    policy = make_exploration_policy(actor, env.action_spec, algo.eps.start)
+    loss_module = make_loss(actor, env.action_spec, gamma=algo.gamma, loss=algo.loss)
+    return Agent(actor, policy, loss_module, make_target_updater(loss_module, algo.target_update_every),
+                 make_optimizer(actor, dataclasses.asdict(algo.lr)), n_params)
+
+
+def show_progress(progress) -> bool:
+    """``auto``: a bar on a terminal only."""
+    return sys.stderr.isatty() if progress == "auto" else bool(progress)
 
 
 def seed_everything(seed: int) -> None:
@@ -124,32 +95,36 @@ def seed_everything(seed: int) -> None:
     torch.manual_seed(seed)
 
 
-def train(s: TrainSettings, run_dir: Path) -> dict:
-    """Train one run in ``run_dir`` (resuming from its checkpoint if there is one)."""
+def train(cfg: Config, run_dir: Path) -> dict:
+    """Train the run ``cfg`` describes (its seed fixed) in ``run_dir``, resuming from its checkpoint
+    if there is one."""
     run_dir = Path(run_dir)
-    seed_everything(s.seed)
+    world, algo, eps = cfg.env, cfg.algo, cfg.algo.eps
+    max_steps = world.max_episode_steps
+    seed_everything(cfg.seed)
 
-    env = make_env(s.kind, s.gym_id, max_episode_steps=s.max_episode_steps,
-                   progress_margin=s.progress_margin, device=s.device)
-    mode = eval_mode(s.kind, s.static_world)
-    eval_env = make_eval_env(s.kind, s.gym_id, n_envs=1 if mode == "single-deterministic" else s.eval_episodes,
-                             max_episode_steps=s.max_episode_steps, progress_margin=s.progress_margin,
-                             device=s.device)
-    agent = build_agent(s, env)
+    env = make_env(world.kind, world.gym_id, max_episode_steps=max_steps,
+                   progress_margin=world.progress_margin, device=cfg.device)
+    mode = eval_mode(world.kind, world_is_static(world))
+    eval_env = make_eval_env(world.kind, world.gym_id,
+                             n_envs=1 if mode == "single-deterministic" else cfg.eval.episodes,
+                             max_episode_steps=max_steps, progress_margin=world.progress_margin,
+                             device=cfg.device)
+    agent = build_agent(cfg, env)
     actor, egreedy, loss_module = agent.actor, agent.policy[-1], agent.loss_module
     target_updater, optimizer, n_params = agent.target_updater, agent.optimizer, agent.n_params
-    buffer = make_replay_buffer(s.buffer_size, s.batch_size)
+    buffer = make_replay_buffer(algo.buffer_size, algo.batch_size)
 
     state = LoopState()
     checkpoint_path = run_dir / CHECKPOINT
     payload = ckpt.load_checkpoint(checkpoint_path) if checkpoint_path.is_file() else None
     if payload is None:
-        env.set_seed(s.seed)
+        env.set_seed(cfg.seed)
     elif payload["env_snapshot"] is not None:
         snapshot_wrapper(env).restore_next_reset(payload["env_snapshot"])
-    random_frames = s.init_random_frames if payload is None else 0
+    random_frames = cfg.init_random_frames if payload is None else 0
     collector = make_collector(env, agent.policy, init_random_frames=random_frames,
-                               total_frames=random_frames + s.max_iterations + 1)
+                               total_frames=random_frames + cfg.max_iterations + 1)
     if payload is not None:
         state = LoopState(**ckpt.restore_checkpoint(payload, loss_module=loss_module, optimizer=optimizer,
                                                     buffer=buffer, target_updater=target_updater))
@@ -159,15 +134,15 @@ def train(s: TrainSettings, run_dir: Path) -> dict:
 
     def run_eval(iteration: int) -> None:
         t0 = time.perf_counter()
-        result = evaluate(eval_env, actor, n_episodes=s.eval_episodes, max_steps=s.max_episode_steps,
-                          mode=mode, seed=eval_seed(s.seed, iteration))
+        result = evaluate(eval_env, actor, n_episodes=cfg.eval.episodes, max_steps=max_steps,
+                          mode=mode, seed=eval_seed(cfg.seed, iteration))
         state.phase_s["eval"] += time.perf_counter() - t0
         state.last_eval_reward = result.reward_mean
         if result.reward_mean > state.best_eval_reward:
             state.best_eval_reward = result.reward_mean
             state.best_eval_iteration = iteration
             state.best_eval_goals = result.goals
-        if s.solved_threshold is not None and result.reward_mean > s.solved_threshold and not state.solved:
+        if world.solved_threshold is not None and result.reward_mean > world.solved_threshold and not state.solved:
             state.solved, state.steps_to_solve = True, iteration
         for name, value in (("reward_mean", result.reward_mean), ("reward_std", result.reward_std),
                             ("goals", result.goals), ("episode_length_mean", result.length_mean)):
@@ -176,23 +151,23 @@ def train(s: TrainSettings, run_dir: Path) -> dict:
     start = time.perf_counter() - state.elapsed_s
     if payload is None:
         t0 = time.perf_counter()
-        for _ in range(s.init_random_frames):
+        for _ in range(cfg.init_random_frames):
             buffer.extend(next(frames))
         state.phase_s["env"] += time.perf_counter() - t0
         run_eval(0)
         if mode == "single-deterministic" and not check_deterministic(
-                eval_env, actor, max_steps=s.max_episode_steps, seed=eval_seed(s.seed, 0)):
+                eval_env, actor, max_steps=max_steps, seed=eval_seed(cfg.seed, 0)):
             raise RuntimeError("two greedy evaluation episodes from two resets differ: the env is not "
                                "deterministic, so evaluating one episode for ten would be wrong")
 
-    bar = tqdm(total=s.max_iterations, initial=state.iteration, disable=not s.progress,
+    bar = tqdm(total=cfg.max_iterations, initial=state.iteration, disable=not show_progress(cfg.progress),
                desc="train", unit="it", dynamic_ncols=True, file=sys.stderr)
     window_loss, window_t0, window_it0 = [], time.perf_counter(), state.iteration
-    while state.iteration < s.max_iterations and not state.solved:
+    while state.iteration < cfg.max_iterations and not state.solved:
         # 1. act: one epsilon-greedy step, stored in the replay buffer
         t0 = time.perf_counter()
-        egreedy.eps.fill_(epsilon_at(state.iteration, start=s.eps_start, minimum=s.eps_min,
-                                     factor=s.eps_factor, every=s.eps_every))
+        egreedy.eps.fill_(epsilon_at(state.iteration, start=eps.start, minimum=eps.min,
+                                     factor=eps.factor, every=eps.every))
         step = next(frames)
         buffer.extend(step)
         t1 = time.perf_counter()
@@ -214,9 +189,9 @@ def train(s: TrainSettings, run_dir: Path) -> dict:
                               step=state.iteration)
 
         # 3. evaluate, log, checkpoint
-        if state.iteration % s.eval_every == 0:
+        if state.iteration % cfg.eval.every == 0:
             run_eval(state.iteration)
-        if state.iteration % s.log_every == 0 or state.solved or state.iteration == s.max_iterations:
+        if state.iteration % cfg.log_every == 0 or state.solved or state.iteration == cfg.max_iterations:
             now = time.perf_counter()
             state.elapsed_s = now - start
             logger.log_scalar("train/loss", float(np.mean(window_loss)), step=state.iteration)
@@ -233,7 +208,7 @@ def train(s: TrainSettings, run_dir: Path) -> dict:
         # Checkpoint only where the env was just reset, so the snapshot describes it fully;
         # starting the search checkpoint_every - max_episode_steps after the last one keeps
         # the gap (and what a killed job loses) at most checkpoint_every iterations.
-        due = state.iteration - state.last_checkpoint >= max(1, s.checkpoint_every - s.max_episode_steps)
+        due = state.iteration - state.last_checkpoint >= max(1, cfg.checkpoint_every - max_steps)
         if episode_ended and due:
             save(state, start, loss_module, optimizer, buffer, target_updater, env, checkpoint_path)
     bar.close()
@@ -246,13 +221,13 @@ def train(s: TrainSettings, run_dir: Path) -> dict:
         "params": n_params,
         "solved": state.solved,
         "steps_to_solve": state.steps_to_solve if state.solved else (
-            s.max_iterations if s.solved_threshold is not None else None),
+            cfg.max_iterations if world.solved_threshold is not None else None),
         "best_eval_reward": state.best_eval_reward,
         "best_eval_iteration": state.best_eval_iteration,
         "best_eval_goals": state.best_eval_goals,
         "final_eval_reward": state.last_eval_reward,
         "iterations": state.iteration,
-        "max_iterations": s.max_iterations,
+        "max_iterations": cfg.max_iterations,
         "wall_time_s": state.elapsed_s,
         "episodes": state.episodes,
         "eval_mode": mode,
