@@ -8,7 +8,7 @@ Usage::
 
 Each repeat runs ``actions`` random actions (seeded) through ``gymnasium.make(id)`` (the full
 wrapper stack TorchRL sees), resetting on episode end; resets are included in ms/action. A
-second, unwrapped pass with ``enable_profiling()`` splits the step into physics stepping
+second, unwrapped pass with ``profile_phases(env)`` splits the step into physics stepping
 (50 Bullet steps), moving obstacles, collision test and observation (pose, plus the lidar scan
 in the dynamic world). Medians over repeats are printed; the machine is shared, so expect noise.
 """
@@ -23,6 +23,7 @@ import numpy as np
 
 import qdrl_torchrl  # noqa: F401  (registers the ids)
 from qdrl_torchrl.envs import ENV_IDS, PhysicsSettings
+from qdrl_torchrl.envs.profiling import profile_phases
 
 #: ``settings=pybullet``: pybullet's defaults for what this package tunes (for comparison; the
 #: contact breaking threshold is process-wide, so run it in its own process).
@@ -53,7 +54,7 @@ def bench_world(world: str, actions: int, repeats: int, physics=None) -> dict[st
     raw = gym.make(ENV_IDS[world], physics=physics).unwrapped
     parts: dict[str, list[float]] = {}
     for r in range(repeats):
-        t = raw.enable_profiling()
+        t = profile_phases(raw)
         _run(raw, actions, seed=r)
         n = t.pop("actions")
         for k, v in t.items():

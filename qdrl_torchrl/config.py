@@ -277,3 +277,27 @@ def check(c: Config) -> None:
                           f"integer >= the batch size ({c.algo.batch_size})")
     if c.progress not in ("auto", True, False):
         raise ConfigError(f"progress={c.progress!r} is not allowed; expected auto, true or false")
+    if c.env.kind == "gym":
+        check_gym_env(c.env.gym_id)
+
+
+def check_gym_env(gym_id: str) -> None:
+    """Your own env (``env=gym``): it makes, acts in ``Discrete(n)`` and observes a flat float32
+    ``Box``, the two spaces the Q-network is shaped from."""
+    import gymnasium as gym
+    import numpy as np
+
+    try:
+        env = gym.make(gym_id)
+    except Exception as exc:
+        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        raise ConfigError(f"env.gym_id={gym_id!r} does not make an env ({first}); expected a registered "
+                          "gymnasium id, e.g. my_pkg:MyEnv-v0 (gymnasium imports my_pkg)") from None
+    actions, observations = env.action_space, env.observation_space
+    env.close()
+    if not isinstance(actions, gym.spaces.Discrete):
+        raise ConfigError(f"env.gym_id={gym_id!r} has action space {actions}; expected Discrete(n)")
+    if not (isinstance(observations, gym.spaces.Box) and observations.dtype == np.float32
+            and len(observations.shape) == 1):
+        raise ConfigError(f"env.gym_id={gym_id!r} has observation space {observations}; expected a "
+                          "one-dimensional float32 Box")

@@ -39,13 +39,11 @@ def test_register_is_idempotent():
         register_envs()
 
 
-def test_solve_thresholds_are_data():
-    assert [WORLDS[w].solve_threshold for w in ("3x3", "4x4", "5x5", "dynamic")] == [
-        10.5,
-        11.0,
-        10.0,
-        None,
-    ]
+def test_deterministic_worlds_are_the_ones_with_one_goal_and_nothing_moving():
+    assert {w for w, world in WORLDS.items() if world.deterministic} == set(STATIC)
+    moving_only = WORLDS["3x3"].__class__(name="m", size=(3.0, 3.0), start=(0.5, 0.5, 0.0),
+                                          goals=((2.5, 2.5),), moving=WORLDS["dynamic"].moving[:1])
+    assert not moving_only.deterministic
 
 
 @pytest.mark.parametrize("world", list(WORLDS))
@@ -127,16 +125,23 @@ def test_step_before_reset_and_after_end():
     env.close()  # idempotent
 
 
-def test_truncation_at_200_and_no_201st_step():
-    env = gym.make(ENV_IDS["3x3"])
+@pytest.mark.parametrize("limit", [None, 37, 300])
+def test_truncation_is_gymnasiums_time_limit_of_any_length(limit):
+    env = gym.make(ENV_IDS["3x3"], **({} if limit is None else {"max_episode_steps": limit}))
+    steps = 200 if limit is None else limit
     env.reset(seed=0)
-    for t in range(1, 201):
+    for t in range(1, steps + 1):
         _, _, terminated, truncated, info = env.step(2)  # turning in place never ends
         assert not terminated
-        assert truncated == (t == 200), t
+        assert truncated == (t == steps), t
     assert info["event"] == ""
-    with pytest.raises(RuntimeError, match="time limit of 200 steps"):
-        env.step(2)
+    env.close()
+
+
+def test_the_env_itself_never_truncates():
+    env = TurtlebotNavEnv("3x3")
+    env.reset(seed=0)
+    assert not any(env.step(2)[3] for _ in range(250))
     env.close()
 
 
@@ -265,3 +270,17 @@ def test_torchrl_parallel_env():
         assert td["next", "observation"].shape == (2, 4, 12)
     finally:
         env.close()
+
+
+def test_training_env_ends_episodes_at_the_configured_length():
+    import torch
+
+    from qdrl_torchrl.training.environments import make_env
+
+    env = make_env("turtlebot", ENV_IDS["3x3"], max_episode_steps=300)
+    env.set_seed(0)
+    turn = lambda td: td.set("action", torch.tensor(2))  # noqa: E731  (turning in place never ends)
+    rollout = env.rollout(400, turn, break_when_any_done=True)
+    assert rollout.shape[0] == 300
+    assert bool(rollout[-1]["next", "truncated"]) and not bool(rollout[-1]["next", "terminated"])
+    env.close()

@@ -8,7 +8,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from omegaconf import OmegaConf
 
+from qdrl_torchrl.config import CONF_DIR
 from qdrl_torchrl.envs import WORLDS, NavigationTask, TurtlebotNavEnv, World
 from qdrl_torchrl.envs.scene import MovingObstacles
 from qdrl_torchrl.envs.worlds import Cylinder, MovingCylinder
@@ -132,7 +134,7 @@ def test_hand_made_path_solves_static_world(world):
             break
     env.close()
     assert info["event"] == "goal" and i == len(actions) - 1 and rewards[-1] == 10.0
-    assert total > WORLDS[world].solve_threshold
+    assert total > OmegaConf.load(CONF_DIR / "env" / f"{world}.yaml").solved_threshold  # the training threshold
     assert set(rewards[:-1]) <= {0.1, -0.2}
 
 

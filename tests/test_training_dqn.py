@@ -81,9 +81,14 @@ def test_double_dqn_loss_equals_hand_written_target(loss):
     expected = hand_written_loss(net, target_net_of(loss_module, net), td, huber=loss == "huber")
     got = loss_module(td)["loss"]
     torch.testing.assert_close(got, expected, rtol=1e-6, atol=1e-7)
-    # and the gradient flows into the online network only
+    # and the gradient flows into the online network only: the target's values enter the loss
+    # (the hand-written target above) but its parameters get no gradient
+    target_before = loss_module.target_value_network_params.clone()
     got.backward()
     assert net[0].weight.grad is not None and net[0].weight.grad.abs().sum() > 0
+    target_params = list(loss_module.target_value_network_params.values(True, True))
+    assert target_params and all(p.grad is None or not p.grad.any() for p in target_params)
+    assert (loss_module.target_value_network_params == target_before).all()
 
 
 def test_truncation_bootstraps_and_termination_does_not():

@@ -10,7 +10,6 @@ termination), :mod:`.lidar`.
 from __future__ import annotations
 
 import math
-from time import perf_counter as _now
 from typing import Any
 
 import gymnasium as gym
@@ -103,10 +102,9 @@ class TurtlebotNavEnv(gym.Env, EzPickle):
 
     * Termination: the goal is reached (`info["event"] == "goal"`) or a collision
       (`info["event"] == "collision"`).
-    * Truncation: after `max_episode_steps` (200) actions, never together with termination
-      (the learner bootstraps). The env counts steps itself and the gymnasium registration
-      adds the same `TimeLimit`, so the 201st step cannot happen: stepping an ended episode
-      raises `RuntimeError`.
+    * Truncation: by gymnasium's `TimeLimit` after `max_episode_steps` actions (200 in the
+      registration; `gym.make(id, max_episode_steps=N)` sets any other N), as for CartPole. The
+      env itself never truncates. Stepping a terminated episode raises `RuntimeError`.
 
     ## Info
 
@@ -128,7 +126,6 @@ class TurtlebotNavEnv(gym.Env, EzPickle):
     * `render_mode`: None or "rgb_array" (a top-down TinyRenderer image, works headless).
     * `progress_margin`: distance decrease (m) that earns the progress reward (0.1; the paper's
       formula is 0.0).
-    * `max_episode_steps`: actions before truncation (200).
     * `physics`: :class:`~qdrl_torchrl.envs.scene.PhysicsSettings` (solver iterations etc.).
     * `gui`: open the pybullet GUI instead of DIRECT mode (for looking, not for training).
 
@@ -153,13 +150,12 @@ class TurtlebotNavEnv(gym.Env, EzPickle):
         world: str | World = "3x3",
         render_mode: str | None = None,
         progress_margin: float = 0.1,
-        max_episode_steps: int = 200,
         physics: PhysicsSettings | None = None,
         gui: bool = False,
         render_width: int = 480,
     ):
         EzPickle.__init__(
-            self, world, render_mode, progress_margin, max_episode_steps, physics, gui, render_width
+            self, world, render_mode, progress_margin, physics, gui, render_width
         )
         self.world = get_world(world)
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
@@ -167,13 +163,8 @@ class TurtlebotNavEnv(gym.Env, EzPickle):
                 f"unknown render_mode {render_mode!r}; expected None or one of "
                 f"{', '.join(self.metadata['render_modes'])}"
             )
-        if int(max_episode_steps) != max_episode_steps or max_episode_steps < 1:
-            raise ValueError(
-                f"max_episode_steps must be an integer >= 1; got {max_episode_steps!r}"
-            )
         self.render_mode = render_mode
         self.render_width = int(render_width)
-        self.max_episode_steps = int(max_episode_steps)
         self.task = NavigationTask(goal_radius=GOAL_RADIUS, progress_margin=float(progress_margin))
 
         self._client = -1
@@ -184,9 +175,10 @@ class TurtlebotNavEnv(gym.Env, EzPickle):
         self.scene.exclude_from_floor(self.robot.body, -1)
         self.lidar = Lidar(self._client) if self.world.lidar else None
 
-        # Settle once at the start pose with the motors stopped; every reset restores this state.
+        # Settle once at the start pose with the motors stopped (one action's physics steps);
+        # every reset restores this state.
         self.robot.stop()
-        self.scene.settle()
+        self.scene.step_physics()
         self._settled_state = p.saveState(physicsClientId=self._client)
 
         self.action_space = spaces.Discrete(len(WHEEL_VELOCITIES))
@@ -203,10 +195,8 @@ class TurtlebotNavEnv(gym.Env, EzPickle):
         self.observation_space = spaces.Box(low, high, dtype=np.float32)
 
         self._goal = np.asarray(self.world.goals[0], dtype=np.float64)
-        self._steps = 0
         self._needs_reset = True
         self._ended = ""
-        self._timings: dict[str, float] | None = None
 
     # -- gymnasium API ----------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
@@ -238,7 +228,6 @@ class TurtlebotNavEnv(gym.Env, EzPickle):
 
         origin, rot, yaw = self.robot.pose()
         self.task.reset(origin[0], origin[1], goals[index])
-        self._steps = 0
         self._needs_reset = False
         self._ended = ""
         return self._observation(origin, rot, yaw), self._info(EVENT_NONE)
@@ -251,37 +240,18 @@ class TurtlebotNavEnv(gym.Env, EzPickle):
                     f"step() called after the episode ended ({self._ended}); call reset() first"
                 )
             raise RuntimeError("step() called before reset(); call reset() first")
-        timings = self._timings
-        t0 = _now() if timings is not None else 0.0
-
         self.robot.apply_action(a)
         self.scene.step_physics()
-        if timings is not None:
-            t1 = _now()
-            timings["physics"] += t1 - t0
         self.scene.advance_moving()
-        if timings is not None:
-            t2 = _now()
-            timings["obstacles"] += t2 - t1
         origin, rot, yaw = self.robot.pose()
         x, y = origin[0], origin[1]
         collided = self.scene.in_collision(self.robot.body, x, y)
-        if timings is not None:
-            t3 = _now()
-            timings["collision"] += t3 - t2
         reward, terminated, event = self.task.evaluate(x, y, collided)
         obs = self._observation(origin, rot, yaw)
-        if timings is not None:
-            t4 = _now()
-            timings["observation"] += t4 - t3
-            timings["actions"] += 1
-
-        self._steps += 1
-        truncated = (not terminated) and self._steps >= self.max_episode_steps
-        if terminated or truncated:
+        if terminated:
             self._needs_reset = True
-            self._ended = event if terminated else f"time limit of {self.max_episode_steps} steps"
-        return obs, float(reward), bool(terminated), bool(truncated), self._info(event)
+            self._ended = event
+        return obs, float(reward), bool(terminated), False, self._info(event)
 
     def render(self):
         """Top-down RGB image (H, W, 3) uint8 when ``render_mode == "rgb_array"``, else None."""
@@ -337,11 +307,6 @@ class TurtlebotNavEnv(gym.Env, EzPickle):
     def set_extra_state(self, state) -> None:
         """Restore :meth:`get_extra_state`'s value (takes effect at the next ``reset()``)."""
         self.scene.moving.set_state(state)
-
-    def enable_profiling(self) -> dict[str, float]:
-        """Accumulate seconds per phase of :meth:`step` into the returned dict (benchmarks)."""
-        self._timings = dict(physics=0.0, obstacles=0.0, collision=0.0, observation=0.0, actions=0)
-        return self._timings
 
     def _observation(self, origin: np.ndarray, rot: np.ndarray, yaw: float) -> np.ndarray:
         x, y = origin[0], origin[1]

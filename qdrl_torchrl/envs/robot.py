@@ -72,10 +72,6 @@ class Turtlebot:
         # replaced by ours.
         self.stop()
 
-    @property
-    def wheel_links(self) -> tuple[int, int]:
-        return (self.LEFT, self.RIGHT)
-
     def apply_action(self, action: int) -> None:
         """Set the wheels' target velocities for ``action`` (0 forward, 1 right, 2 left)."""
         left, right = WHEEL_VELOCITIES[action]

@@ -228,10 +228,6 @@ class Scene:
         """The physics steps of one action (one call, ``steps_per_action`` Bullet steps)."""
         p.stepSimulation(physicsClientId=self.client)
 
-    def settle(self) -> None:
-        """Same as :meth:`step_physics`; used at reset to let the robot settle."""
-        p.stepSimulation(physicsClientId=self.client)
-
     def place_moving(self) -> None:
         """Put the moving cylinders' bodies at their kinematic positions."""
         c = self.client

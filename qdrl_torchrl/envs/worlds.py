@@ -1,13 +1,12 @@
 """World layouts as data: walls, static and moving obstacles, start pose, goals.
 
 Every fact comes from SPEC.md section 1 (Hohenfeld et al., IEEE Access 2024, Sec. "Method").
-A world is a frozen :class:`World`; :data:`WORLDS` maps its name to it. Adding a fifth world is
-adding one entry to :data:`WORLDS` (and, for a gymnasium id, one entry to
-``qdrl_torchrl.envs.ENV_IDS``)::
+A world is a frozen :class:`World`; :data:`WORLDS` maps its name to it. A fifth world takes
+three entries: its layout in :data:`WORLDS`, its gymnasium id in ``qdrl_torchrl.envs.ENV_IDS``,
+and a ``conf/env/<name>.yaml`` for training (gym id, episode length, solve threshold)::
 
     WORLDS["6x6"] = World(name="6x6", size=(6.0, 6.0), start=(0.5, 0.5, 0.0),
-                          goals=((5.5, 5.5),), boxes=(Box(3.0, 3.0, 0.5, 0.5),),
-                          solve_threshold=None)
+                          goals=((5.5, 5.5),), boxes=(Box(3.0, 3.0, 0.5, 0.5),))
 
 Units: metres and radians; x right, y up on the floor. The walls enclose ``[0, X] x [0, Y]``
 with their inner faces on the border lines.
@@ -73,8 +72,6 @@ class World:
         boxes, cylinders: static obstacles.
         moving: moving cylinders (dynamic world only).
         lidar: observation is lidar + goal distance/angle (True) or the pose [x, y, yaw] (False).
-        solve_threshold: total episode reward at which the paper calls the world solved
-            (None: the paper gives none).
     """
 
     name: str
@@ -85,7 +82,6 @@ class World:
     cylinders: tuple[Cylinder, ...] = ()
     moving: tuple[MovingCylinder, ...] = ()
     lidar: bool = False
-    solve_threshold: float | None = None
     walls: tuple[Box, ...] = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
@@ -99,6 +95,11 @@ class World:
         )
         object.__setattr__(self, "walls", walls)
 
+    @property
+    def deterministic(self) -> bool:
+        """One goal and nothing moving: every episode from a reset is the same episode."""
+        return len(self.goals) == 1 and not self.moving
+
 
 WORLDS: dict[str, World] = {
     "3x3": World(
@@ -107,7 +108,6 @@ WORLDS: dict[str, World] = {
         start=(0.5, 0.5, 0.0),
         goals=((2.5, 2.5),),
         boxes=(Box(0.5, 1.5, 0.5, 0.5), Box(2.5, 1.5, 0.5, 0.5)),
-        solve_threshold=10.5,
     ),
     "4x4": World(
         name="4x4",
@@ -116,7 +116,6 @@ WORLDS: dict[str, World] = {
         goals=((3.5, 3.5),),
         boxes=(Box(0.75, 1.0, 0.75, 0.1), Box(1.0, 3.5, 1.0, 0.5), Box(3.5, 0.5, 0.5, 0.5)),
         cylinders=(Cylinder(1.8, 2.0, 0.2), Cylinder(3.0, 2.0, 0.2)),
-        solve_threshold=11.0,
     ),
     "5x5": World(
         name="5x5",
@@ -130,7 +129,6 @@ WORLDS: dict[str, World] = {
             Box(3.0, 4.75, 0.1, 0.25),
         ),
         cylinders=(Cylinder(3.0, 2.0, 0.7), Cylinder(1.0, 2.0, 0.2), Cylinder(1.0, 4.0, 0.2)),
-        solve_threshold=10.0,
     ),
     "dynamic": World(
         name="dynamic",
@@ -161,7 +159,6 @@ WORLDS: dict[str, World] = {
             MovingCylinder(start=(8.5, 8.5), a=(9.5, 8.5), b=(3.5, 8.5), velocity=(0.2, 0.0)),
         ),
         lidar=True,
-        solve_threshold=None,
     ),
 }
 

@@ -6,14 +6,16 @@ from collections.abc import Sequence
 
 import torch
 from torch import nn
+from torchrl.modules import MLP as TorchRLMLP
 
 __all__ = ["MLP"]
 
 
-class MLP(nn.Sequential):
+class MLP(TorchRLMLP):
     r"""Two-hidden-layer ReLU network ``s -> Q(s, .)``, the paper's classical baseline.
 
-    Layout: ``Linear(|s|, u1) - ReLU - Linear(u1, u2) - ReLU - Linear(u2, n_actions)``, so
+    TorchRL's ``MLP(num_cells=[u1, u2])`` with argument and shape checks. Layout:
+    ``Linear(|s|, u1) - ReLU - Linear(u1, u2) - ReLU - Linear(u2, n_actions)``, so
 
     .. math:: |\theta| = |s| u_1 + u_1 + u_1 u_2 + u_2 + n_\text{actions} u_2 + n_\text{actions}.
 
@@ -37,9 +39,8 @@ class MLP(nn.Sequential):
                 raise ValueError(f"{name}: expected an int >= 1; got {v!r}")
         units = check_units(units)
         u1, u2 = units
-        super().__init__(
-            nn.Linear(n_features, u1), nn.ReLU(), nn.Linear(u1, u2), nn.ReLU(), nn.Linear(u2, n_actions)
-        )
+        super().__init__(in_features=n_features, out_features=n_actions, num_cells=[u1, u2],
+                         activation_class=nn.ReLU)
         self.n_features, self.n_actions, self.units = n_features, n_actions, units
 
     @staticmethod

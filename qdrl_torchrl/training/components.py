@@ -19,14 +19,15 @@ def make_actor(qnet: TensorDictModule, action_spec) -> QValueActor:
     return QValueActor(qnet, spec=action_spec, action_space="categorical")
 
 
-def make_exploration_policy(actor: QValueActor, action_spec, eps_init: float) -> TensorDictSequential:
-    """Actor followed by epsilon-greedy exploration.
+def make_exploration_policy(actor: QValueActor, action_spec,
+                            eps_init: float) -> tuple[TensorDictSequential, EGreedyModule]:
+    """Actor followed by epsilon-greedy exploration: ``(policy, egreedy)``.
 
-    Epsilon is driven from outside by writing the module's ``eps`` buffer (the paper's schedule
-    is multiplicative; ``EGreedyModule.step`` is linear).
+    Epsilon is driven from outside by writing ``egreedy.eps`` (the paper's schedule is
+    multiplicative; ``EGreedyModule.step`` is linear).
     """
     egreedy = EGreedyModule(action_spec, eps_init=float(eps_init), eps_end=0.0, annealing_num_steps=1)
-    return TensorDictSequential(actor, egreedy)
+    return TensorDictSequential(actor, egreedy), egreedy
 
 
 def make_loss(actor: QValueActor, action_spec, *, gamma: float, loss: str = "huber") -> DQNLoss:

@@ -10,7 +10,7 @@ from torchrl.envs import Compose, GymWrapper, RewardSum, SerialEnv, StepCounter,
 
 from qdrl_torchrl.envs.gym_baselines import make_cartpole, make_frozenlake
 
-ENV_KINDS = ("turtlebot", "frozenlake", "cartpole")
+ENV_KINDS = ("turtlebot", "frozenlake", "cartpole", "gym")
 
 
 class ResetSnapshot(gym.Wrapper):
@@ -62,6 +62,9 @@ def make_gym_env(kind: str, gym_id: str, *, max_episode_steps: int,
         return make_frozenlake(max_episode_steps, render_mode=render_mode)
     if kind == "cartpole":
         return make_cartpole(max_episode_steps, render_mode=render_mode)
+    if kind == "gym":  # any registered id, with no keyword argument of this package
+        return gym.make(gym_id, max_episode_steps=max_episode_steps,
+                        **({} if render_mode is None else {"render_mode": render_mode}))
     raise ValueError(f"unknown env kind {kind!r}; expected one of {', '.join(ENV_KINDS)}")
 
 

@@ -13,6 +13,7 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import gymnasium as gym
 import numpy as np
 import torch
 from torchrl.record.loggers.csv import CSVLogger
@@ -55,10 +56,12 @@ class LoopState:
 
 @dataclass
 class Agent:
-    """The learner's pieces: greedy actor, exploration policy, loss, target updater, optimizer."""
+    """The learner's pieces: greedy actor, exploration policy (and its epsilon-greedy module),
+    loss, target updater, optimizer."""
 
     actor: torch.nn.Module
     policy: torch.nn.Module
+    egreedy: torch.nn.Module
     loss_module: torch.nn.Module
     target_updater: object
     optimizer: torch.optim.Optimizer
@@ -66,7 +69,13 @@ class Agent:
 
 
 def world_is_static(env: EnvConfig) -> bool:
-    return env.name != "dynamic"
+    """Whether a Turtlebot world is deterministic (one goal, nothing moving), from its ``World``."""
+    if env.kind != "turtlebot":
+        return False
+    from qdrl_torchrl.envs import get_world, register_envs
+
+    register_envs()
+    return get_world(gym.spec(env.gym_id).kwargs["world"]).deterministic
 
 
 def build_agent(cfg: Config, env) -> Agent:
@@ -78,9 +87,9 @@ def build_agent(cfg: Config, env) -> Agent:
     qnet, n_params = make_qnet(arch.name, n_features, n_actions, layers=cfg.layers, units=cfg.units,
                                readout=arch.readout if quantum else "single", backend=arch.backend)
     actor = make_actor(qnet.to(cfg.device), env.action_spec)
-    policy = make_exploration_policy(actor, env.action_spec, algo.eps.start)
+    policy, egreedy = make_exploration_policy(actor, env.action_spec, algo.eps.start)
     loss_module = make_loss(actor, env.action_spec, gamma=algo.gamma, loss=algo.loss)
-    return Agent(actor, policy, loss_module, make_target_updater(loss_module, algo.target_update_every),
+    return Agent(actor, policy, egreedy, loss_module, make_target_updater(loss_module, algo.target_update_every),
                  make_optimizer(actor, dataclasses.asdict(algo.lr)), n_params)
 
 
@@ -111,7 +120,7 @@ def train(cfg: Config, run_dir: Path) -> dict:
                              max_episode_steps=max_steps, progress_margin=world.progress_margin,
                              device=cfg.device)
     agent = build_agent(cfg, env)
-    actor, egreedy, loss_module = agent.actor, agent.policy[-1], agent.loss_module
+    actor, egreedy, loss_module = agent.actor, agent.egreedy, agent.loss_module
     target_updater, optimizer, n_params = agent.target_updater, agent.optimizer, agent.n_params
     buffer = make_replay_buffer(algo.buffer_size, algo.batch_size)
 
