@@ -6,7 +6,7 @@ defaults:
   - schema              # the typed schema (registered by qdrl_torchrl/config.py)
   - _self_
   - arch: pqc1          # nn | pqc1 | pqc3   (sized by layers=L or units=[u1,u2])
-  - env: 3x3            # 3x3 | 4x4 | 5x5 | dynamic | frozenlake | cartpole
+  - env: 3x3            # 3x3 | 4x4 | 5x5 | dynamic | frozenlake | cartpole | gym (your own)
   - algo: dqn           # double DQN with the paper's static-world settings
   - optional paper: ${env}
   - override hydra/job_logging: none

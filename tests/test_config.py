@@ -24,7 +24,7 @@ def make_cfg(*overrides: str, hydra_cfg: bool = False):
 
 def test_groups_list_the_paper_grid():
     assert group_options("arch") == ["nn", "pqc1", "pqc3"]
-    assert set(group_options("env")) == set(ENVS)
+    assert set(group_options("env")) == {*ENVS, "gym"}  # gym: your own env (test_train_own_env.py)
     assert set(group_options("paper")) <= set(ENVS)
     models = group_options("model")
     assert len(models) == 30
