@@ -56,7 +56,7 @@ def greedy_actions(actor, env, seed: int, max_steps: int) -> list[int]:
 
 def main(argv: list[str] | None = None) -> dict:
     from qdrl_torchrl.training.checkpoint import load_checkpoint
-    from qdrl_torchrl.training.environments import close_env, make_env, make_eval_env, make_gym_env
+    from qdrl_torchrl.training.environments import make_env, make_eval_env, make_gym_env
     from qdrl_torchrl.training.evaluation import eval_mode, evaluate
     from qdrl_torchrl.training.loop import build_agent, world_is_static
 
@@ -84,7 +84,7 @@ def main(argv: list[str] | None = None) -> dict:
                              max_episode_steps=world.max_episode_steps, progress_margin=world.progress_margin)
     result = evaluate(eval_env, agent.actor, n_episodes=episodes, max_steps=world.max_episode_steps, mode=mode,
                       seed=opts.get("seed", 0))
-    close_env(eval_env)
+    eval_env.close()
     print(f"{run_dir.name}: greedy reward {result.reward_mean:.3f} +- {result.reward_std:.3f} over {episodes} "
           f"episodes ({mode}); goal reached in {result.goals:.0f}; mean length {result.length_mean:.1f}")
     if "out" in opts:

@@ -1,12 +1,13 @@
-"""TorchRL environments around the gymnasium worlds (training and evaluation)."""
+"""The environments of a run: the TorchRL training env, and the copies that evaluation steps."""
 
 from __future__ import annotations
 
 import copy
+from dataclasses import dataclass
 
 import gymnasium as gym
 import torch
-from torchrl.envs import Compose, GymWrapper, RewardSum, SerialEnv, StepCounter, TransformedEnv
+from torchrl.envs import GymWrapper, RewardSum, TransformedEnv
 
 from qdrl_torchrl.envs.gym_baselines import make_cartpole, make_frozenlake
 
@@ -73,42 +74,48 @@ def make_env(kind: str, gym_id: str, *, max_episode_steps: int, progress_margin:
     """The training env: the gymnasium env in TorchRL's GymWrapper, plus the episode return.
 
     Actions are categorical integers (0..n-1); ``("next", "episode_reward")`` carries the
-    running return that the training loop logs when an episode ends.
+    running return that the training loop logs when an episode ends. ``snapshot_wrapper(env)``
+    is the env's :class:`ResetSnapshot`, kept from when it was built.
     """
     gym_env = make_gym_env(kind, gym_id, max_episode_steps=max_episode_steps,
                            progress_margin=progress_margin)
-    return TransformedEnv(_wrap(ResetSnapshot(gym_env), device), RewardSum())
-
-
-def _wrap(gym_env: gym.Env, device: str) -> GymWrapper:
-    """TorchRL's view of a gymnasium env, with integer (categorical) actions."""
-    return GymWrapper(gym_env, categorical_action_encoding=True, device=device)
-
-
-def close_env(env) -> None:
-    """Close ``env`` without changing the process's torch thread count.
-
-    TorchRL's batched envs (``SerialEnv``) raise ``torch.get_num_threads()`` by their number of
-    workers when they close; a 12-qubit run that follows in the same process (a joblib sweep
-    worker, a benchmark) would then share its core with a second thread and run 4x slower.
-    """
-    threads = torch.get_num_threads()
-    env.close()
-    torch.set_num_threads(threads)
+    snapshot = ResetSnapshot(gym_env)
+    env = TransformedEnv(GymWrapper(snapshot, categorical_action_encoding=True, device=device),
+                         RewardSum())
+    env.reset_snapshot = snapshot
+    return env
 
 
 def snapshot_wrapper(env: TransformedEnv) -> ResetSnapshot:
-    """The ``ResetSnapshot`` inside a training env built by ``make_env``."""
-    return env.base_env._env
+    """The ``ResetSnapshot`` of a training env built by ``make_env``."""
+    snapshot = getattr(env, "reset_snapshot", None)
+    if not isinstance(snapshot, ResetSnapshot):
+        raise TypeError(f"expected a training env built by make_env; got {type(env).__name__}")
+    return snapshot
+
+
+@dataclass
+class EvalEnvs:
+    """``n`` copies of one gymnasium env, stepped in lock-step by ``evaluation.run_episodes``.
+
+    Plain gymnasium envs, without a TorchRL wrapper per copy: the copies are stepped one by one
+    (each is its own pybullet world) and only the still-running ones, while the policy sees the
+    running copies' observations as one batch on ``device``.
+    """
+
+    envs: list
+    device: torch.device
+
+    def close(self) -> None:
+        for env in self.envs:
+            env.close()
 
 
 def make_eval_env(kind: str, gym_id: str, *, n_envs: int, max_episode_steps: int,
-                  progress_margin: float = 0.1, device: str = "cpu") -> TransformedEnv:
-    """``n_envs`` copies of the env stepped in lock-step (one batched policy call per step)."""
-
-    def make_one():
-        return _wrap(make_gym_env(kind, gym_id, max_episode_steps=max_episode_steps,
-                                  progress_margin=progress_margin), device)
-
-    base = make_one() if n_envs == 1 else SerialEnv(n_envs, make_one)
-    return TransformedEnv(base, Compose(RewardSum(), StepCounter()))
+                  progress_margin: float = 0.1, device: str = "cpu") -> EvalEnvs:
+    """``n_envs`` copies of the env for lock-step evaluation (one batched policy call per step)."""
+    if not (isinstance(n_envs, int) and n_envs >= 1):
+        raise ValueError(f"n_envs={n_envs!r} is not allowed; expected an integer >= 1")
+    envs = [make_gym_env(kind, gym_id, max_episode_steps=max_episode_steps,
+                         progress_margin=progress_margin) for _ in range(n_envs)]
+    return EvalEnvs(envs, torch.device(device))

@@ -4,17 +4,28 @@ Where the environment is exactly deterministic (the static worlds and FrozenLake
 and goal, bit-exact resets) and the greedy policy is deterministic, all N episodes are the same
 episode. We then simulate it once and report it N times (``mode = "single-deterministic"``);
 ``check_deterministic`` runs two episodes and confirms they are identical. Otherwise
-(dynamic world: random goal; CartPole: random start) the N episodes run as one batch of N
-environments in lock-step, each reset from a seed derived from the run seed and the iteration,
-so an evaluation never depends on earlier ones and never touches the training env.
+(dynamic world: random goal; CartPole: random start) the N episodes run in lock-step
+(``mode = "batched"``): at every step the observations of the episodes still running go through
+the policy as one batch, each of those envs takes its action, and an episode that has ended is
+neither stepped nor evaluated again. Episode ``i`` is seeded with ``episode_seeds(seed, N)[i]``,
+``seed`` derived from the run seed and the iteration, so an evaluation never depends on earlier
+ones and never touches the training env; each batched episode is the episode that env would play
+alone from its seed.
+
+Returns are summed in float32, like the training env's ``episode_reward`` (TorchRL's reward
+spec), so an evaluation's return and a training episode's return agree to the bit.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numpy as np
 import torch
-from torchrl.envs import EnvBase, ExplorationType, set_exploration_type
+from tensordict import TensorDict
+from torchrl.envs import ExplorationType, set_exploration_type
+
+from qdrl_torchrl.training.environments import EvalEnvs
 
 DETERMINISTIC_KINDS = ("frozenlake",)
 
@@ -26,6 +37,30 @@ class EvalResult:
     goals: float          # episodes that ended by reaching the goal (terminated, reward > 0)
     length_mean: float
     episode_rewards: tuple
+
+
+@dataclass(frozen=True)
+class Episodes:
+    """What ``run_episodes`` played: ``n`` episodes of at most ``max_steps`` steps.
+
+    ``actions`` (n, max_steps) int64, -1 after an episode's end; ``rewards`` (n, max_steps)
+    float32, 0 after the end; ``returns`` (n,) float32; ``lengths`` (n,) int64;
+    ``terminated`` and ``truncated`` (n,) bool, how each episode ended (both false: still
+    running after ``max_steps``).
+    """
+
+    actions: torch.Tensor
+    rewards: torch.Tensor
+    returns: torch.Tensor
+    lengths: torch.Tensor
+    terminated: torch.Tensor
+    truncated: torch.Tensor
+
+    @property
+    def reached(self) -> torch.Tensor:
+        """Episodes that ended by reaching the goal: terminated with a positive last reward."""
+        last = self.rewards.gather(1, (self.lengths - 1).clamp(min=0).unsqueeze(1)).squeeze(1)
+        return self.terminated & (last > 0)
 
 
 def eval_mode(kind: str, world_is_static: bool) -> str:
@@ -40,28 +75,76 @@ def eval_seed(run_seed: int, iteration: int) -> int:
     return (int(run_seed) * 1_000_003 + int(iteration) * 7_919 + 17) % (2**31 - 1)
 
 
+def episode_seeds(seed: int, n: int) -> list[int]:
+    """The seeds of an evaluation's ``n`` episodes: ``seed``, then each drawn from the one before.
+
+    The chain by which TorchRL seeds the envs of a batched env (``SerialEnv.set_seed``): the
+    next seed is 8 bytes of ``numpy.random.default_rng(previous)``, modulo 2**32 - 1.
+    """
+    seeds = [int(seed)]
+    for _ in range(n - 1):
+        seeds.append(int.from_bytes(np.random.default_rng(seeds[-1]).bytes(8), "big") % (2**32 - 1))
+    return seeds
+
+
 @torch.no_grad()
-def run_episodes(env: EnvBase, actor, *, max_steps: int, seed: int):
-    """Run one greedy episode in each of ``env``'s batch entries; return per-episode stats."""
-    env.set_seed(seed)
+def run_episodes(eval_envs: EvalEnvs, actor, *, max_steps: int, seed: int) -> Episodes:
+    """Play one greedy episode in each of ``eval_envs``, in lock-step; see the module docstring.
+
+    Env ``i`` is reset with ``episode_seeds(seed, n)[i]``, then once more without a seed: its
+    episode starts from what that second reset draws (the dynamic world's goal, CartPole's
+    start), as an env seeded by TorchRL's ``set_seed`` and then rolled out would.
+    """
+    envs = eval_envs.envs
+    n = len(envs)
+    obs_dtype = envs[0].observation_space.dtype
+    for env, episode_seed in zip(envs, episode_seeds(seed, n)):
+        env.reset(seed=episode_seed)
+    obs = [env.reset()[0] for env in envs]
+    actions = np.full((n, max_steps), -1, dtype=np.int64)
+    rewards = np.zeros((n, max_steps), dtype=np.float32)
+    returns = np.zeros(n, dtype=np.float32)
+    lengths = np.zeros(n, dtype=np.int64)
+    terminated = np.zeros(n, dtype=bool)
+    truncated = np.zeros(n, dtype=bool)
+    running = list(range(n))
     with set_exploration_type(ExplorationType.DETERMINISTIC):
-        rollout = env.rollout(
-            max_steps,
-            actor,
-            break_when_any_done=not env.batch_size,
-            break_when_all_done=bool(env.batch_size),
-        )
-    last = rollout[..., -1]
-    returns = last["next", "episode_reward"].reshape(-1)
-    lengths = last["next", "step_count"].reshape(-1).to(torch.float64)
-    reached = last["next", "terminated"].reshape(-1) & (last["next", "reward"].reshape(-1) > 0)
-    actions = rollout["action"]
-    return returns.to(torch.float64), lengths, reached, actions
+        for t in range(max_steps):
+            batch = torch.from_numpy(np.stack([obs[i] for i in running]).astype(obs_dtype, copy=False))
+            td = TensorDict({"observation": batch.to(eval_envs.device)}, batch_size=[len(running)])
+            chosen = actor(td)["action"].tolist()
+            still_running = []
+            for i, action in zip(running, chosen):
+                obs[i], reward, term, trunc, _ = envs[i].step(action)
+                actions[i, t] = action
+                rewards[i, t] = reward
+                returns[i] += rewards[i, t]
+                lengths[i] = t + 1
+                terminated[i], truncated[i] = term, trunc
+                if not (term or trunc):
+                    still_running.append(i)
+            running = still_running
+            if not running:
+                break
+    return Episodes(*(torch.from_numpy(a) for a in (actions, rewards, returns, lengths, terminated, truncated)))
 
 
-def evaluate(env: EnvBase, actor, *, n_episodes: int, max_steps: int, mode: str, seed: int) -> EvalResult:
-    """The paper's evaluation: mean and std of the greedy policy's total reward."""
-    returns, lengths, reached, _ = run_episodes(env, actor, max_steps=max_steps, seed=seed)
+def evaluate(eval_envs: EvalEnvs, actor, *, n_episodes: int, max_steps: int, mode: str,
+             seed: int) -> EvalResult:
+    """The paper's evaluation: mean and std of the greedy policy's total reward.
+
+    ``batched`` plays ``n_episodes`` episodes, one per env of ``eval_envs`` (which must hold
+    that many); ``single-deterministic`` plays one and reports it ``n_episodes`` times.
+    """
+    n_envs = len(eval_envs.envs)
+    expected = 1 if mode == "single-deterministic" else n_episodes
+    if n_envs != expected:
+        raise ValueError(f"mode={mode!r} with n_episodes={n_episodes} plays {expected} env(s) at once; "
+                         f"got eval_envs with {n_envs}")
+    episodes = run_episodes(eval_envs, actor, max_steps=max_steps, seed=seed)
+    returns = episodes.returns.to(torch.float64)
+    lengths = episodes.lengths.to(torch.float64)
+    reached = episodes.reached
     if mode == "single-deterministic":
         returns, lengths, reached = (t.expand(n_episodes) for t in (returns, lengths, reached))
     return EvalResult(
@@ -73,8 +156,8 @@ def evaluate(env: EnvBase, actor, *, n_episodes: int, max_steps: int, mode: str,
     )
 
 
-def check_deterministic(env: EnvBase, actor, *, max_steps: int, seed: int) -> bool:
+def check_deterministic(eval_envs: EvalEnvs, actor, *, max_steps: int, seed: int) -> bool:
     """True when two greedy episodes from two resets are identical (actions and returns)."""
-    first = run_episodes(env, actor, max_steps=max_steps, seed=seed)
-    second = run_episodes(env, actor, max_steps=max_steps, seed=seed + 1)
-    return bool(torch.equal(first[0], second[0]) and torch.equal(first[3], second[3]))
+    first = run_episodes(eval_envs, actor, max_steps=max_steps, seed=seed)
+    second = run_episodes(eval_envs, actor, max_steps=max_steps, seed=seed + 1)
+    return bool(torch.equal(first.returns, second.returns) and torch.equal(first.actions, second.actions))

@@ -31,7 +31,7 @@ from qdrl_torchrl.training.components import (
     make_replay_buffer,
     make_target_updater,
 )
-from qdrl_torchrl.training.environments import close_env, make_env, make_eval_env, snapshot_wrapper
+from qdrl_torchrl.training.environments import make_env, make_eval_env, snapshot_wrapper
 from qdrl_torchrl.training.evaluation import check_deterministic, eval_mode, eval_seed, evaluate
 from qdrl_torchrl.training.run_files import CHECKPOINT, truncate_scalars
 from qdrl_torchrl.training.schedule import epsilon_at
@@ -224,7 +224,7 @@ def train(cfg: Config, run_dir: Path) -> dict:
     # The final checkpoint is for `qdrl_torchrl.evaluate`; the run's summary marks it complete.
     save(state, start, loss_module, optimizer, buffer, target_updater, env, checkpoint_path)
     collector.shutdown()
-    close_env(eval_env)
+    eval_env.close()
     state.elapsed_s = time.perf_counter() - start
     return {
         "params": n_params,
