@@ -13,7 +13,7 @@ defaults:
   - override hydra/hydra_logging: none
 
 seed: null              # null: drawn from the OS at start, always logged in meta.json
-torch_threads: 1        # one thread per run: small nets are 20-60x slower with one per core
+torch_threads: 1        # 1 | N | auto (12-qubit circuits on a machine of their own: training/threads.py)
 device: cpu             # the learner's device; "cuda" works when a GPU is present
 
 # Budget (the paper's static-world values; paper/<env>.yaml changes them per world).

@@ -105,7 +105,7 @@ class Config:
     # The paper's size per arch for the chosen world (conf/paper/<env>.yaml), read by conf/arch/.
     paper_sizes: Dict[str, Any] = field(default_factory=dict)
     seed: Optional[int] = None
-    torch_threads: int = 1
+    torch_threads: Any = 1                    # N >= 1 | auto (training/threads.py)
     device: str = "cpu"
     max_iterations: int = 50_000
     init_random_frames: int = 5_000
@@ -264,8 +264,11 @@ def check(c: Config) -> None:
             raise ConfigError(f"layers={c.layers} is out of range; expected an integer in 1..{MAX_LAYERS}")
     if c.seed is not None and not 0 <= c.seed < 2**31:
         raise ConfigError(f"seed={c.seed} is not allowed; expected null or an integer in 0..{2**31 - 1}")
-    for key in ("max_iterations", "log_every", "checkpoint_every", "torch_threads"):
+    for key in ("max_iterations", "log_every", "checkpoint_every"):
         _positive(key, getattr(c, key))
+    if c.torch_threads != "auto" and (not _is_int(c.torch_threads) or c.torch_threads < 1):
+        raise ConfigError(f"torch_threads={c.torch_threads!r} is not allowed; expected auto or a "
+                          "positive integer")
     for key in ("every", "episodes"):
         _positive(f"eval.{key}", getattr(c.eval, key))
     for key in ("buffer_size", "batch_size", "target_update_every"):

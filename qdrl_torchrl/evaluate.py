@@ -55,6 +55,7 @@ def greedy_actions(actor, env, seed: int, max_steps: int) -> list[int]:
 
 
 def main(argv: list[str] | None = None) -> dict:
+    from qdrl_torchrl.train import torch_threads_of
     from qdrl_torchrl.training.checkpoint import load_checkpoint
     from qdrl_torchrl.training.environments import make_env, make_eval_env, make_gym_env
     from qdrl_torchrl.training.evaluation import eval_mode, evaluate
@@ -71,7 +72,7 @@ def main(argv: list[str] | None = None) -> dict:
     except ConfigError as exc:
         print(f"error: {run_dir / 'config.yaml'}: {exc}", file=sys.stderr)
         sys.exit(2)
-    torch.set_num_threads(cfg.torch_threads)
+    torch.set_num_threads(torch_threads_of(cfg))
     world = cfg.env
     env = make_env(world.kind, world.gym_id, max_episode_steps=world.max_episode_steps,
                    progress_margin=world.progress_margin)

@@ -18,7 +18,7 @@ import hydra
 import torch
 from omegaconf import DictConfig, OmegaConf
 
-from qdrl_torchrl.config import CONF_DIR, ConfigError, check_overrides, to_config
+from qdrl_torchrl.config import CONF_DIR, Config, ConfigError, check_overrides, to_config
 
 # Keys that do not change what a run computes: a resumed run may differ in them.
 VOLATILE_KEYS = ("progress", "out_dir", "run_dir", "torch_threads")
@@ -27,6 +27,30 @@ VOLATILE_KEYS = ("progress", "out_dir", "run_dir", "torch_threads")
 def fail(message: str) -> None:
     print(f"error: {message}", file=sys.stderr)
     sys.exit(2)
+
+
+def torch_threads_of(config: Config) -> int:
+    """``config.torch_threads`` as a number for this process (``auto``: ``training/threads.py``)."""
+    from hydra.core.hydra_config import HydraConfig
+    from hydra.types import RunMode
+
+    from qdrl_torchrl.training.threads import available_cores, parallel_jobs_of, resolve_torch_threads
+
+    n_qubits = None
+    if config.torch_threads == "auto" and config.arch.name != "nn":
+        # the circuit's width follows the env's observation, as when the Q-network is built
+        from qdrl_torchrl.models import default_n_qubits
+        from qdrl_torchrl.training.environments import make_gym_env
+
+        env = make_gym_env(config.env.kind, config.env.gym_id, max_episode_steps=config.env.max_episode_steps)
+        n_qubits = default_n_qubits(config.arch.name, env.observation_space.shape[-1])
+        env.close()
+    cores = available_cores()
+    n_jobs = None  # a local joblib sweep runs n_jobs runs at a time
+    if HydraConfig.initialized() and HydraConfig.get().mode == RunMode.MULTIRUN:
+        n_jobs = HydraConfig.get().launcher.get("n_jobs")
+    return resolve_torch_threads(config.torch_threads, arch=config.arch.name, n_qubits=n_qubits,
+                                 cores=cores, parallel_jobs=parallel_jobs_of(n_jobs, cores))
 
 
 def prepare_run_dir(cfg: DictConfig) -> tuple[Path, int, DictConfig]:
@@ -62,7 +86,7 @@ def run(cfg: DictConfig) -> dict | None:
     from qdrl_torchrl.training.loop import train, world_is_static
 
     config = to_config(cfg)
-    torch.set_num_threads(config.torch_threads)
+    torch.set_num_threads(torch_threads_of(config))
     run_dir, seed, resolved = prepare_run_dir(cfg)
     done = run_files.read_summary(run_dir)
     if done is not None:
