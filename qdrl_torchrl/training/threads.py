@@ -5,7 +5,9 @@
 operations that extra threads only slow down (the NN and the 3-qubit PQCs); a 12-qubit circuit
 is a state of 4,096 amplitudes per sample, large enough to split. Such a run gets every core
 the process may run on (its CPU affinity: what ``taskset`` or a SLURM allocation grants), shared
-out among the runs that a local joblib sweep runs at the same time, at least one each.
+out among the runs that a local joblib sweep runs at the same time, at least one each. It
+assumes those cores are the runs' own: threads that must wait for cores held by other work are
+far slower than one thread (the default, ``torch_threads=1``).
 
 >>> auto_torch_threads(arch="pqc1", n_qubits=12, cores=16, parallel_jobs=2)
 8
