@@ -199,10 +199,12 @@ def test_episode_seeds_follow_torchrls_seed_chain():
     assert seeds[1:] == [seed_generator(s) for s in seeds[:-1]]
 
 
-def test_evaluate_rejects_a_wrong_number_of_envs():
+def test_evaluate_rejects_a_wrong_number_of_envs_or_mode():
     eval_envs = make_eval_env("cartpole", "CartPole-v1", n_envs=3, max_episode_steps=10)
     with pytest.raises(ValueError, match="got eval_envs with 3"):
         evaluate(eval_envs, _varied_actor(2), n_episodes=10, max_steps=10, mode="batched", seed=0)
+    with pytest.raises(ValueError, match="mode='greedy' is not allowed; expected one of single-deterministic"):
+        evaluate(eval_envs, _varied_actor(2), n_episodes=3, max_steps=10, mode="greedy", seed=0)
     eval_envs.close()
 
 

@@ -28,6 +28,7 @@ from torchrl.envs import ExplorationType, set_exploration_type
 from qdrl_torchrl.training.environments import EvalEnvs
 
 DETERMINISTIC_KINDS = ("frozenlake",)
+EVAL_MODES = ("single-deterministic", "batched")
 
 
 @dataclass(frozen=True)
@@ -136,6 +137,8 @@ def evaluate(eval_envs: EvalEnvs, actor, *, n_episodes: int, max_steps: int, mod
     ``batched`` plays ``n_episodes`` episodes, one per env of ``eval_envs`` (which must hold
     that many); ``single-deterministic`` plays one and reports it ``n_episodes`` times.
     """
+    if mode not in EVAL_MODES:
+        raise ValueError(f"mode={mode!r} is not allowed; expected one of {', '.join(EVAL_MODES)}")
     n_envs = len(eval_envs.envs)
     expected = 1 if mode == "single-deterministic" else n_episodes
     if n_envs != expected:
