@@ -17,7 +17,7 @@ import pytest
 import torch
 
 ARGS = ["env=dynamic", "+model=nn-16x16", "seed=4", "max_iterations=400", "init_random_frames=100",
-        "env.max_episode_steps=40", "env.eval_every=50", "env.eval_episodes=3",
+        "env.max_episode_steps=40", "eval.every=50", "eval.episodes=3",
         "checkpoint_every=100", "log_every=50", "progress=false"]
 RUN = "dynamic-nn-16x16-seed4"
 

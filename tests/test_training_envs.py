@@ -210,6 +210,8 @@ def test_evaluate_rejects_a_wrong_number_of_envs_or_mode():
 
 def test_training_env_has_categorical_actions_and_episode_return():
     env = make_env("turtlebot", "qdrl_torchrl/Turtlebot3x3-v0", max_episode_steps=200)
+    env.set_seed(0)
+    torch.manual_seed(0)  # the random actions: 5 steps without a collision, whatever ran before
     td = env.rollout(5)
     assert td["action"].dtype == torch.int64 and td["action"].shape == (5,)
     rewards = td["next", "reward"].squeeze(-1)
