@@ -56,7 +56,7 @@ def greedy_actions(actor, env, seed: int, max_steps: int) -> list[int]:
 
 def main(argv: list[str] | None = None) -> dict:
     from qdrl_torchrl.train import torch_threads_of
-    from qdrl_torchrl.training.checkpoint import load_checkpoint
+    from qdrl_torchrl.training.checkpoint import load_checked
     from qdrl_torchrl.training.environments import make_env, make_eval_env, make_gym_env
     from qdrl_torchrl.training.evaluation import eval_mode, evaluate
     from qdrl_torchrl.training.loop import build_agent, world_is_static
@@ -78,7 +78,11 @@ def main(argv: list[str] | None = None) -> dict:
                    progress_margin=world.progress_margin)
     agent = build_agent(cfg, env)
     env.close()
-    agent.loss_module.load_state_dict(load_checkpoint(run_dir / "checkpoint.pt")["loss_module"])
+    try:
+        load_checked(run_dir / "checkpoint.pt", agent.loss_module)
+    except ConfigError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        sys.exit(2)
     episodes = opts.get("episodes", cfg.eval.episodes)
     mode = eval_mode(world.kind, world_is_static(world))
     eval_env = make_eval_env(world.kind, world.gym_id, n_envs=1 if mode == "single-deterministic" else episodes,

@@ -2,8 +2,9 @@
 
 The only place that sees the Hydra config: it checks it (``qdrl_torchrl.config``), fixes the
 seed, makes the run directory and hands the typed ``Config`` to ``training.loop.train``.
-Rerunning the same command (same seed) skips a complete run and resumes an interrupted one from
-its checkpoint.
+Rerunning the same command skips a complete run and resumes an interrupted one from its
+checkpoint (an unseeded command: the one run of the same config). Ctrl-C or SIGTERM stops at the
+next episode end with a checkpoint (exit 130 or 143).
 Multirun sweeps: ``python -m qdrl_torchrl.train -m +sweep=static_3x3`` (see ``conf/sweep``).
 """
 
@@ -54,29 +55,78 @@ def torch_threads_of(config: Config) -> int:
 
 
 def prepare_run_dir(cfg: DictConfig) -> tuple[Path, int, DictConfig]:
-    """Fix the seed, name the run, and check that an existing run dir holds the same run."""
+    """Fix the seed, name the run, and check that an existing run dir holds the same run.
+
+    Without ``seed``, the run is the one run of the same config under ``out_dir`` (resumed or
+    skipped), else a new run with a seed drawn from the OS.
+    """
+    from qdrl_torchrl.training import run_dir as rd
     from qdrl_torchrl.training import run_files
 
     size = run_files.size_label(cfg.arch.name, cfg.layers, cfg.units)
     seed = cfg.seed
     run_dir = Path(cfg.run_dir) if cfg.run_dir else None
+    resolved = OmegaConf.create(OmegaConf.to_container(cfg, resolve=True))
     if seed is None and run_dir is not None and (run_dir / run_files.CONFIG).is_file():
         seed = OmegaConf.load(run_dir / run_files.CONFIG).seed  # resume an OS-seeded run
+    if seed is None and run_dir is None:
+        prefix = run_files.run_name(cfg.env.name, cfg.arch.name, size, seed="")
+        same = rd.same_config_runs(Path(cfg.out_dir), prefix, resolved, VOLATILE_KEYS)
+        incomplete = [d for d in same if run_files.read_summary(d) is None]
+        if len(incomplete) > 1:
+            raise ConfigError(f"{len(incomplete)} incomplete runs of this config in out_dir={cfg.out_dir}: "
+                              f"{', '.join(d.name for d in incomplete)}; expected seed=N or run_dir=... "
+                              "to say which one to resume")
+        if same:
+            found = (incomplete or same)[0]
+            seed = OmegaConf.load(found / run_files.CONFIG).seed
+            if incomplete:
+                print(f"resuming the incomplete run of this config: {found} (seed={seed}); "
+                      "pass seed=N for a new run")
     if seed is None:
         seed = secrets.randbelow(2**31)
     name = run_files.run_name(cfg.env.name, cfg.arch.name, size, seed)
     run_dir = run_dir or Path(cfg.out_dir) / name
-    resolved = OmegaConf.create(OmegaConf.to_container(cfg, resolve=True))
     resolved.seed = seed
     saved = run_dir / run_files.CONFIG
     if saved.is_file():
-        old = OmegaConf.load(saved)
-        diff = [k for k in sorted(set(old) | set(resolved))
-                if k not in VOLATILE_KEYS and old.get(k) != resolved.get(k)]
+        diff = rd.config_diff(OmegaConf.load(saved), resolved, VOLATILE_KEYS)
         if diff:
             raise ConfigError(f"run_dir={run_dir} holds a run with a different config "
                               f"(keys differ: {', '.join(diff)}); expected the same config or a new run_dir")
     return run_dir, seed, resolved
+
+
+def check_resources(config) -> None:
+    """What must hold before a run dir is made: the device, the output folder, the memory."""
+    from qdrl_torchrl.models.factory import default_n_qubits
+    from qdrl_torchrl.training import run_dir as rd
+    from qdrl_torchrl.training.environments import make_gym_env
+
+    rd.check_device(config.device)
+    if config.run_dir:
+        rd.check_out_dir(Path(config.run_dir), key="run_dir")
+    else:
+        rd.check_out_dir(Path(config.out_dir))
+    world, arch = config.env, config.arch.name
+    gym_env = make_gym_env(world.kind, world.gym_id, max_episode_steps=world.max_episode_steps,
+                           progress_margin=world.progress_margin)
+    n_features, n_actions = gym_env.observation_space.shape[-1], int(gym_env.action_space.n)
+    gym_env.close()
+    n_qubits = None if arch == "nn" else default_n_qubits(arch, n_features)
+    params, needed = rd.memory_estimate(
+        arch=arch, n_features=n_features, n_actions=n_actions, units=config.units, n_qubits=n_qubits,
+        layers=config.layers, batch_size=config.algo.batch_size, buffer_size=config.algo.buffer_size)
+    size = f"units={list(config.units)}" if arch == "nn" else f"arch={arch} layers={config.layers} on {n_qubits} qubits"
+    rd.check_memory(size, params, needed, rd.available_memory(config.device))
+
+
+def resume_hint(seed: int) -> str:
+    """The command that resumes this run: the one typed, with the seed if it was drawn."""
+    from qdrl_torchrl.training.run_files import command_as_typed
+
+    typed = command_as_typed()
+    return typed if any(a.startswith("seed=") for a in sys.argv[1:]) else f"{typed} seed={seed}"
 
 
 def run(cfg: DictConfig) -> dict | None:
@@ -84,8 +134,11 @@ def run(cfg: DictConfig) -> dict | None:
     from qdrl_torchrl.training import run_files
     from qdrl_torchrl.training.evaluation import eval_mode
     from qdrl_torchrl.training.loop import train, world_is_static
+    from qdrl_torchrl.training.run_dir import RunLock
+    from qdrl_torchrl.training.signals import Interrupted
 
     config = to_config(cfg)
+    check_resources(config)
     torch.set_num_threads(torch_threads_of(config))
     run_dir, seed, resolved = prepare_run_dir(cfg)
     done = run_files.read_summary(run_dir)
@@ -93,22 +146,36 @@ def run(cfg: DictConfig) -> dict | None:
         print(f"complete already, skipped: {run_dir}")
         return done
     config = dataclasses.replace(config, seed=seed)
-    run_dir.mkdir(parents=True, exist_ok=True)
-    if not (run_dir / run_files.CONFIG).is_file():
-        run_files.write_atomic(run_dir / run_files.CONFIG, OmegaConf.to_yaml(resolved))
-    meta = run_files.make_meta(seed, run_dir.name, eval_mode(config.env.kind, world_is_static(config.env)))
-    meta_path = run_dir / run_files.META
-    if not meta_path.is_file():
-        run_files.write_json(meta_path, meta)
-    print(f"run {run_dir.name}: logs in {run_dir}")
-    result = train(config, run_dir)
-    summary = {
-        "arch": cfg.arch.name, "env": cfg.env.name,
-        "size": run_files.size_label(cfg.arch.name, cfg.layers, cfg.units),
-        "layers": cfg.layers, "units": None if cfg.units is None else list(cfg.units),
-        "seed": seed, **result, "complete": True,
-    }
-    run_files.write_json(run_dir / run_files.SUMMARY, summary)
+    try:
+        run_dir.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise ConfigError(f"cannot create run_dir={run_dir} ({exc.strerror}); expected a writable out_dir") from None
+    with RunLock(run_dir):
+        done = run_files.read_summary(run_dir)  # another process may have finished it meanwhile
+        if done is not None:
+            print(f"complete already, skipped: {run_dir}")
+            return done
+        if not (run_dir / run_files.CONFIG).is_file():
+            run_files.write_atomic(run_dir / run_files.CONFIG, OmegaConf.to_yaml(resolved))
+        meta = run_files.make_meta(seed, run_dir.name, eval_mode(config.env.kind, world_is_static(config.env)))
+        meta_path = run_dir / run_files.META
+        if not meta_path.is_file():
+            run_files.write_json(meta_path, meta)
+        print(f"run {run_dir.name}: logs in {run_dir}", flush=True)
+        try:
+            result = train(config, run_dir)
+        except Interrupted as stop:
+            where = (f"checkpoint at iteration {stop.iteration} in {run_dir}" if stop.iteration is not None
+                     else "no checkpoint yet (still in the random warm-up)")
+            print(f"{stop}: {where}; resume with: {resume_hint(seed)}", file=sys.stderr, flush=True)
+            raise SystemExit(stop.exit_status) from None
+        summary = {
+            "arch": cfg.arch.name, "env": cfg.env.name,
+            "size": run_files.size_label(cfg.arch.name, cfg.layers, cfg.units),
+            "layers": cfg.layers, "units": None if cfg.units is None else list(cfg.units),
+            "seed": seed, **result, "complete": True,
+        }
+        run_files.write_json(run_dir / run_files.SUMMARY, summary)
     solved = f"solved at iteration {summary['steps_to_solve']}" if summary["solved"] else "not solved"
     print(f"done: {solved}; best eval reward {summary['best_eval_reward']:.2f}; "
           f"{summary['iterations']} iterations in {summary['wall_time_s']:.0f} s; summary in "

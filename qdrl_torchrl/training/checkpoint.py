@@ -1,19 +1,59 @@
-"""Checkpoints: everything a run needs to continue bit-identically.
+"""Checkpoints: everything a run needs to continue bit-identically, loaded without running code.
 
 Saved: online and target networks (the loss module), optimizer, replay buffer, target-update
 counter, loop counters and statistics, RNG states (torch, numpy, python), and the snapshot the
 training env's current episode was reset from (see ``ResetSnapshot``). Checkpoints are taken
 only at episode boundaries, where that snapshot fully describes the env.
+
+The file holds tensors and plain Python values only (numpy arrays are stored as tensors), so it
+loads with ``torch.load(weights_only=True)``: a file that asks to build any other object (a
+pickle ``__reduce__`` payload, say) is refused before anything in it runs. What is loaded is
+checked key by key and shape by shape against the model the run's config builds.
 """
 
 from __future__ import annotations
 
+import errno
+import io
 import os
+import pickle
 import random
 from pathlib import Path
 
 import numpy as np
 import torch
+
+from qdrl_torchrl.config import ConfigError
+
+SECTIONS = ("loss_module", "optimizer", "buffer", "target_updater_counter", "loop", "env_snapshot", "rng")
+_ARRAY = "__ndarray__"  # marks a numpy array stored as a tensor
+
+
+class CheckpointError(ConfigError):
+    """A checkpoint that cannot be written, read, or does not fit the run (exit status 2)."""
+
+
+def to_plain(obj):
+    """``obj`` with every numpy array replaced by a tensor (and its dtype), recursively."""
+    if isinstance(obj, np.ndarray):
+        wide = obj.astype(np.int64) if obj.dtype == np.uint32 else obj  # torch has no full uint32
+        return {_ARRAY: torch.from_numpy(np.ascontiguousarray(wide)), "dtype": obj.dtype.str}
+    if isinstance(obj, dict):
+        return {k: to_plain(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return type(obj)(to_plain(v) for v in obj)
+    return obj
+
+
+def from_plain(obj):
+    """Invert :func:`to_plain`."""
+    if isinstance(obj, dict):
+        if _ARRAY in obj:
+            return obj[_ARRAY].numpy().astype(np.dtype(obj["dtype"]))
+        return {k: from_plain(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return type(obj)(from_plain(v) for v in obj)
+    return obj
 
 
 def rng_states() -> dict:
@@ -32,7 +72,7 @@ def set_rng_states(states: dict) -> None:
 
 def save_checkpoint(path: Path, *, loss_module, optimizer, buffer, target_updater,
                     loop_state: dict, env_snapshot: dict | None) -> None:
-    """Write the checkpoint atomically (a crash mid-write keeps the previous one)."""
+    """Write the checkpoint atomically: a crash or a full disk mid-write keeps the previous one."""
     path = Path(path)
     payload = {
         "loss_module": loss_module.state_dict(),
@@ -40,22 +80,93 @@ def save_checkpoint(path: Path, *, loss_module, optimizer, buffer, target_update
         "buffer": buffer.state_dict(),
         "target_updater_counter": target_updater.counter,
         "loop": loop_state,
-        "env_snapshot": env_snapshot,
-        "rng": rng_states(),
+        # the two parts with numpy arrays (state dicts keep their metadata: left as they are)
+        "env_snapshot": to_plain(env_snapshot),
+        "rng": to_plain(rng_states()),
     }
-    tmp = path.with_name(f".{path.name}.tmp")
-    torch.save(payload, tmp)
-    os.replace(tmp, path)
+    # Serialised in memory first: torch.save on a full disk fails with an opaque "unexpected
+    # pos" error, a plain file write with ENOSPC.
+    data = io.BytesIO()
+    torch.save(payload, data)
+    tmp = path.with_name(f".{path.name}.tmp")  # one writer per run dir (the run lock)
+    try:
+        with open(tmp, "wb") as fh:
+            fh.write(data.getbuffer())
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except OSError as exc:
+        tmp.unlink(missing_ok=True)
+        if exc.errno == errno.ENOSPC:
+            raise CheckpointError(f"no space left on {path.parent} while writing checkpoint {path.name}; "
+                                  "expected free space: free some and rerun the same command to resume "
+                                  "from the previous checkpoint") from None
+        raise
 
 
 def load_checkpoint(path: Path) -> dict:
-    # weights_only=False: the checkpoint holds numpy/python RNG states; it is our own file.
-    return torch.load(Path(path), map_location="cpu", weights_only=False)
+    """Read a checkpoint (tensors and plain values only) or raise a one-line ``CheckpointError``."""
+    path = Path(path)
+    fix = f"delete it to restart the run from scratch (rm {path})"
+    try:
+        payload = torch.load(path, map_location="cpu", weights_only=True)
+    except pickle.UnpicklingError as exc:
+        if "Weights only load failed" in str(exc):  # refused a global before calling it
+            detail = next((ln.strip().removeprefix("WeightsUnpickler error: ").split(". ")[0].rstrip(".")
+                           for ln in str(exc).splitlines() if "nsupported" in ln), "")
+            raise CheckpointError(f"{path} holds objects other than tensors and plain values and was not "
+                                  f"loaded (it could run code{': ' + detail if detail else ''}); expected a "
+                                  f"checkpoint written by this package: {fix}") from None
+        raise CheckpointError(f"{path} is corrupt or truncated ({exc}); {fix}") from None
+    except OSError as exc:
+        raise CheckpointError(f"cannot read {path} ({exc.strerror}); expected a readable checkpoint") from None
+    except Exception as exc:  # junk bytes fail anywhere in the reader (EOFError, KeyError, RuntimeError, ...)
+        first = (str(exc).strip().splitlines() or [""])[0].split(". ")[0].rstrip(".")
+        raise CheckpointError(f"{path} is corrupt or truncated ({type(exc).__name__}: {first}); {fix}") from None
+    if not isinstance(payload, dict) or set(SECTIONS) - set(payload):
+        missing = sorted(set(SECTIONS) - set(payload)) if isinstance(payload, dict) else list(SECTIONS)
+        raise CheckpointError(f"{path} is not a training checkpoint (missing: {', '.join(missing)}); {fix}")
+    return {**payload, "env_snapshot": from_plain(payload["env_snapshot"]), "rng": from_plain(payload["rng"])}
 
 
-def restore_checkpoint(payload: dict, *, loss_module, optimizer, buffer, target_updater) -> dict:
-    """Load a checkpoint's state into the built pieces; returns the loop state."""
+def check_state_dict(expected: dict, loaded: dict, path: Path) -> None:
+    """Raise ``CheckpointError`` unless ``loaded`` has exactly ``expected``'s keys and shapes."""
+    online_first = lambda k: (k.startswith("target_"), k)  # noqa: E731  (the target net repeats them)
+    missing = sorted(set(expected) - set(loaded), key=online_first)
+    unexpected = sorted(set(loaded) - set(expected), key=online_first)
+    shapes = [f"{k} {tuple(loaded[k].shape)} vs {tuple(expected[k].shape)}"
+              for k in sorted(set(expected) & set(loaded), key=online_first)
+              if hasattr(expected[k], "shape") and tuple(getattr(loaded[k], "shape", ())) != tuple(expected[k].shape)]
+    if missing or unexpected or shapes:
+        parts = []
+        if missing:
+            parts.append(f"missing {_few(missing)}")
+        if unexpected:
+            parts.append(f"unexpected {_few(unexpected)}")
+        if shapes:
+            parts.append(f"shapes differ: {_few(shapes)}")
+        raise CheckpointError(f"{path} does not fit the model this run's config.yaml builds ({'; '.join(parts)}); "
+                              "expected a checkpoint of the same architecture and size")
+
+
+def _few(items: list[str], n: int = 3) -> str:
+    more = f" and {len(items) - n} more" if len(items) > n else ""
+    return ", ".join(items[:n]) + more
+
+
+def load_checked(path: Path, loss_module) -> dict:
+    """Load ``path`` and check its networks against ``loss_module``; load them into it.
+
+    Returns the whole checkpoint (for a resume, :func:`restore_checkpoint` loads the rest).
+    """
+    payload = load_checkpoint(path)
+    check_state_dict(dict(loss_module.state_dict()), dict(payload["loss_module"]), path)
     loss_module.load_state_dict(payload["loss_module"])
+    return payload
+
+
+def restore_checkpoint(payload: dict, *, optimizer, buffer, target_updater) -> dict:
+    """Load a checked checkpoint's remaining state into the built pieces; returns the loop state."""
     optimizer.load_state_dict(payload["optimizer"])
     buffer.load_state_dict(payload["buffer"])
     target_updater.counter = payload["target_updater_counter"]

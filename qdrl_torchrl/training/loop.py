@@ -1,7 +1,11 @@
 """The double-DQN training loop, top to bottom like CleanRL's.
 
 collect one step -> store -> sample 64 -> loss -> optimizer step -> target update ->
-epsilon schedule -> evaluate (every ``eval_every``) -> log -> checkpoint (at episode ends).
+epsilon schedule -> evaluate (every ``eval.every``) -> log -> checkpoint (at episode ends).
+
+SIGINT and SIGTERM stop the loop at the next episode end, after a checkpoint (``signals``).
+Progress: a tqdm bar on a terminal from the first random step, else (``progress=auto`` in a
+batch job's log) one plain line every few percent.
 """
 
 from __future__ import annotations
@@ -33,8 +37,11 @@ from qdrl_torchrl.training.components import (
 )
 from qdrl_torchrl.training.environments import make_env, make_eval_env, snapshot_wrapper
 from qdrl_torchrl.training.evaluation import check_deterministic, eval_mode, eval_seed, evaluate
-from qdrl_torchrl.training.run_files import CHECKPOINT, truncate_scalars
+from qdrl_torchrl.training.run_files import CHECKPOINT, remove_empty_dirs, truncate_scalars
 from qdrl_torchrl.training.schedule import epsilon_at
+from qdrl_torchrl.training.signals import Interrupted, StopRequest
+
+LINES_EVERY = 0.05  # plain progress lines: every 5 % of the budget
 
 
 @dataclass
@@ -52,6 +59,9 @@ class LoopState:
     elapsed_s: float = 0.0
     phase_s: dict = field(default_factory=lambda: {"env": 0.0, "learn": 0.0, "eval": 0.0})
     last_checkpoint: int = 0
+    # the loss averaging window since the last log line (a resumed run continues it)
+    window_loss: list = field(default_factory=list)
+    window_it0: int = 0
 
 
 @dataclass
@@ -98,6 +108,11 @@ def show_progress(progress) -> bool:
     return sys.stderr.isatty() if progress == "auto" else bool(progress)
 
 
+def show_progress_lines(progress) -> bool:
+    """``auto`` off a terminal (a batch job's log): plain lines instead of the bar."""
+    return progress == "auto" and not sys.stderr.isatty()
+
+
 def seed_everything(seed: int) -> None:
     random.seed(seed)
     np.random.seed(seed % 2**32)
@@ -126,7 +141,7 @@ def train(cfg: Config, run_dir: Path) -> dict:
 
     state = LoopState()
     checkpoint_path = run_dir / CHECKPOINT
-    payload = ckpt.load_checkpoint(checkpoint_path) if checkpoint_path.is_file() else None
+    payload = ckpt.load_checked(checkpoint_path, loss_module) if checkpoint_path.is_file() else None
     if payload is None:
         env.set_seed(cfg.seed)
     elif payload["env_snapshot"] is not None:
@@ -135,11 +150,19 @@ def train(cfg: Config, run_dir: Path) -> dict:
     collector = make_collector(env, agent.policy, init_random_frames=random_frames,
                                total_frames=random_frames + cfg.max_iterations + 1)
     if payload is not None:
-        state = LoopState(**ckpt.restore_checkpoint(payload, loss_module=loss_module, optimizer=optimizer,
-                                                    buffer=buffer, target_updater=target_updater))
+        state = LoopState(**ckpt.restore_checkpoint(payload, optimizer=optimizer, buffer=buffer,
+                                                    target_updater=target_updater))
         truncate_scalars(run_dir / "scalars", state.iteration)
+        print(f"resuming from {checkpoint_path} at iteration {state.iteration}", flush=True)
     logger = CSVLogger(exp_name=".", log_dir=str(run_dir))
+    remove_empty_dirs(run_dir)
     frames = iter(collector)
+    stop = StopRequest()
+    bar = tqdm(total=cfg.init_random_frames if payload is None else cfg.max_iterations,
+               initial=0 if payload is None else state.iteration, disable=not show_progress(cfg.progress),
+               desc="random" if payload is None else "train", unit="it", dynamic_ncols=True, file=sys.stderr)
+    lines = show_progress_lines(cfg.progress)
+    line_every = max(1, round(LINES_EVERY * cfg.max_iterations))
 
     def run_eval(iteration: int) -> None:
         t0 = time.perf_counter()
@@ -158,73 +181,101 @@ def train(cfg: Config, run_dir: Path) -> dict:
             logger.log_scalar(f"eval/{name}", value, step=iteration)
 
     start = time.perf_counter() - state.elapsed_s
-    if payload is None:
-        t0 = time.perf_counter()
-        for _ in range(cfg.init_random_frames):
-            buffer.extend(next(frames))
-        state.phase_s["env"] += time.perf_counter() - t0
-        run_eval(0)
-        if mode == "single-deterministic" and not check_deterministic(
-                eval_env, actor, max_steps=max_steps, seed=eval_seed(cfg.seed, 0)):
-            raise RuntimeError("two greedy evaluation episodes from two resets differ: the env is not "
-                               "deterministic, so evaluating one episode for ten would be wrong")
+    line_t0, line_it0 = time.perf_counter(), state.iteration
 
-    bar = tqdm(total=cfg.max_iterations, initial=state.iteration, disable=not show_progress(cfg.progress),
-               desc="train", unit="it", dynamic_ncols=True, file=sys.stderr)
-    window_loss, window_t0, window_it0 = [], time.perf_counter(), state.iteration
-    while state.iteration < cfg.max_iterations and not state.solved:
-        # 1. act: one epsilon-greedy step, stored in the replay buffer
-        t0 = time.perf_counter()
-        egreedy.eps.fill_(epsilon_at(state.iteration, start=eps.start, minimum=eps.min,
-                                     factor=eps.factor, every=eps.every))
-        step = next(frames)
-        buffer.extend(step)
-        t1 = time.perf_counter()
-        # 2. learn: one gradient step on 64 uniformly sampled transitions
-        loss = loss_module(buffer.sample())["loss"]
-        optimizer.zero_grad(set_to_none=True)
-        loss.backward()
-        optimizer.step()
-        target_updater.step()
-        t2 = time.perf_counter()
-        state.phase_s["env"] += t1 - t0
-        state.phase_s["learn"] += t2 - t1
-        state.iteration += 1
-        window_loss.append(loss.item())
-        episode_ended = bool(step["next", "done"].any())
-        if episode_ended:
-            state.episodes += 1
-            logger.log_scalar("train/episode_reward", float(step["next", "episode_reward"].sum()),
-                              step=state.iteration)
+    def progress_line() -> None:
+        nonlocal line_t0, line_it0
+        now = time.perf_counter()
+        rate = (state.iteration - line_it0) / max(now - line_t0, 1e-9)
+        print(f"iteration {state.iteration}/{cfg.max_iterations} "
+              f"({100 * state.iteration / cfg.max_iterations:.0f}%): {rate:.0f} steps/s, "
+              f"eps {float(egreedy.eps):.3f}, last eval reward {state.last_eval_reward:.2f}",
+              file=sys.stderr, flush=True)
+        line_t0, line_it0 = now, state.iteration
 
-        # 3. evaluate, log, checkpoint
-        if state.iteration % cfg.eval.every == 0:
-            run_eval(state.iteration)
-        if state.iteration % cfg.log_every == 0 or state.solved or state.iteration == cfg.max_iterations:
-            now = time.perf_counter()
-            state.elapsed_s = now - start
-            logger.log_scalar("train/loss", float(np.mean(window_loss)), step=state.iteration)
-            logger.log_scalar("train/epsilon", float(egreedy.eps), step=state.iteration)
-            logger.log_scalar("time/steps_per_s", (state.iteration - window_it0) / max(now - window_t0, 1e-9),
-                              step=state.iteration)
-            logger.log_scalar("time/wall_s", state.elapsed_s, step=state.iteration)
-            for phase, seconds in state.phase_s.items():
-                logger.log_scalar(f"time/{phase}_s", seconds, step=state.iteration)
-            bar.set_postfix(eps=f"{float(egreedy.eps):.3f}", eval=f"{state.last_eval_reward:.2f}",
-                            refresh=False)
-            window_loss, window_t0, window_it0 = [], now, state.iteration
-        bar.update(1)
-        # Checkpoint only where the env was just reset, so the snapshot describes it fully;
-        # starting the search checkpoint_every - max_episode_steps after the last one keeps
-        # the gap (and what a killed job loses) at most checkpoint_every iterations.
-        due = state.iteration - state.last_checkpoint >= max(1, cfg.checkpoint_every - max_steps)
-        if episode_ended and due:
+    try:
+        with stop:
+            if payload is None:
+                if lines:
+                    print(f"random warm-up: {cfg.init_random_frames} steps", file=sys.stderr, flush=True)
+                t0 = time.perf_counter()
+                for _ in range(cfg.init_random_frames):
+                    buffer.extend(next(frames))
+                    bar.update(1)
+                    if stop.signum is not None:  # nothing to checkpoint yet: a rerun starts over
+                        raise Interrupted(stop.signum, None)
+                state.phase_s["env"] += time.perf_counter() - t0
+                run_eval(0)
+                if mode == "single-deterministic" and not check_deterministic(
+                        eval_env, actor, max_steps=max_steps, seed=eval_seed(cfg.seed, 0)):
+                    raise RuntimeError("two greedy evaluation episodes from two resets differ: the env is not "
+                                       "deterministic, so evaluating one episode for ten would be wrong")
+                bar.reset(total=cfg.max_iterations)
+                bar.set_description("train")
+                line_t0 = time.perf_counter()
+
+            window_t0 = time.perf_counter()
+            while state.iteration < cfg.max_iterations and not state.solved:
+                # 1. act: one epsilon-greedy step, stored in the replay buffer
+                t0 = time.perf_counter()
+                egreedy.eps.fill_(epsilon_at(state.iteration, start=eps.start, minimum=eps.min,
+                                             factor=eps.factor, every=eps.every))
+                step = next(frames)
+                buffer.extend(step)
+                t1 = time.perf_counter()
+                # 2. learn: one gradient step on 64 uniformly sampled transitions
+                loss = loss_module(buffer.sample())["loss"]
+                optimizer.zero_grad(set_to_none=True)
+                loss.backward()
+                optimizer.step()
+                target_updater.step()
+                t2 = time.perf_counter()
+                state.phase_s["env"] += t1 - t0
+                state.phase_s["learn"] += t2 - t1
+                state.iteration += 1
+                state.window_loss.append(loss.item())
+                episode_ended = bool(step["next", "done"].any())
+                if episode_ended:
+                    state.episodes += 1
+                    logger.log_scalar("train/episode_reward", float(step["next", "episode_reward"].sum()),
+                                      step=state.iteration)
+
+                # 3. evaluate, log, checkpoint
+                if state.iteration % cfg.eval.every == 0:
+                    run_eval(state.iteration)
+                if state.iteration % cfg.log_every == 0 or state.solved or state.iteration == cfg.max_iterations:
+                    now = time.perf_counter()
+                    state.elapsed_s = now - start
+                    logger.log_scalar("train/loss", float(np.mean(state.window_loss)), step=state.iteration)
+                    logger.log_scalar("train/epsilon", float(egreedy.eps), step=state.iteration)
+                    logger.log_scalar("time/steps_per_s",
+                                      (state.iteration - state.window_it0) / max(now - window_t0, 1e-9),
+                                      step=state.iteration)
+                    logger.log_scalar("time/wall_s", state.elapsed_s, step=state.iteration)
+                    for phase, seconds in state.phase_s.items():
+                        logger.log_scalar(f"time/{phase}_s", seconds, step=state.iteration)
+                    bar.set_postfix(eps=f"{float(egreedy.eps):.3f}", eval=f"{state.last_eval_reward:.2f}",
+                                    refresh=False)
+                    state.window_loss, state.window_it0, window_t0 = [], state.iteration, now
+                bar.update(1)
+                if lines and (state.iteration % line_every == 0 or state.solved
+                              or state.iteration == cfg.max_iterations):
+                    progress_line()
+                # Checkpoint only where the env was just reset, so the snapshot describes it fully;
+                # starting the search checkpoint_every - max_episode_steps after the last one keeps
+                # the gap (and what a killed job loses) at most checkpoint_every iterations. A stop
+                # signal waits for the next episode end for the same reason.
+                due = state.iteration - state.last_checkpoint >= max(1, cfg.checkpoint_every - max_steps)
+                if episode_ended and (due or stop.signum is not None):
+                    save(state, start, loss_module, optimizer, buffer, target_updater, env, checkpoint_path)
+                    if stop.signum is not None:
+                        raise Interrupted(stop.signum, state.iteration)
+            # The final checkpoint is for `qdrl_torchrl.evaluate`; the run's summary marks it complete.
             save(state, start, loss_module, optimizer, buffer, target_updater, env, checkpoint_path)
-    bar.close()
-    # The final checkpoint is for `qdrl_torchrl.evaluate`; the run's summary marks it complete.
-    save(state, start, loss_module, optimizer, buffer, target_updater, env, checkpoint_path)
-    collector.shutdown()
-    eval_env.close()
+    finally:
+        bar.close()
+        collector.shutdown()
+        eval_env.close()
     state.elapsed_s = time.perf_counter() - start
     return {
         "params": n_params,

@@ -4,10 +4,14 @@ Layout (stable; the analysis reads it)::
 
     <out_dir>/<env>-<arch>-<size>-seed<seed>/
         config.yaml      resolved config
-        meta.json        seed, command, package versions, eval mode, start time
+        meta.json        seed, command as typed, package versions, code version, eval mode, start time
         scalars/...csv   TorchRL CSVLogger: one headerless "step,value" file per metric
         checkpoint.pt    latest checkpoint (resume point)
         summary.json     written last and atomically: its presence means "complete"
+        .lock            held (``fcntl.flock``) by the process training in the directory
+
+Every file is created with the mode the user's umask gives (0644 under umask 0022), so
+colleagues on a shared cluster can read a run.
 """
 
 from __future__ import annotations
@@ -15,11 +19,15 @@ from __future__ import annotations
 import json
 import os
 import platform
+import shlex
+import subprocess
 import sys
 import tempfile
 from datetime import datetime, timezone
 from importlib import metadata
 from pathlib import Path
+
+from qdrl_torchrl.config import ConfigError
 
 SUMMARY = "summary.json"
 META = "meta.json"
@@ -51,10 +59,18 @@ def package_versions() -> dict:
     return versions
 
 
+def umask_mode() -> int:
+    """The mode a new file gets under the process's umask (``mkstemp`` would give 0600)."""
+    mask = os.umask(0)
+    os.umask(mask)
+    return 0o666 & ~mask
+
+
 def write_atomic(path: Path, text: str) -> None:
     """Write ``text`` to ``path`` so that readers see the old file or the whole new one."""
     path = Path(path)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    os.fchmod(fd, umask_mode())
     with os.fdopen(fd, "w") as fh:
         fh.write(text)
         fh.flush()
@@ -66,16 +82,55 @@ def write_json(path: Path, obj: dict) -> None:
     write_atomic(path, json.dumps(obj, indent=2, sort_keys=True) + "\n")
 
 
+class RunFileError(ConfigError):
+    """A run directory's file that cannot be read as what it claims to be."""
+
+
 def read_summary(run_dir: Path) -> dict | None:
-    """The run's summary if the run completed, else None."""
+    """The run's summary if the run completed, else None; ``RunFileError`` if it is unreadable."""
     path = Path(run_dir) / SUMMARY
     if not path.is_file():
         return None
+    fix = (f"expected the JSON object a finished run writes: delete {path} to resume the run from its "
+           "checkpoint (or fix the file)")
     try:
-        summary = json.loads(path.read_text())
-    except json.JSONDecodeError:
-        return None
-    return summary if summary.get("complete") else None
+        summary = json.loads(path.read_bytes().decode("utf-8"))
+    except UnicodeDecodeError:
+        raise RunFileError(f"{path} is not UTF-8 text; {fix}") from None
+    except json.JSONDecodeError as exc:
+        raise RunFileError(f"{path} is not valid JSON ({exc.msg} at line {exc.lineno}); {fix}") from None
+    if not isinstance(summary, dict):
+        raise RunFileError(f"{path} holds a JSON {type(summary).__name__}, not an object; {fix}")
+    return summary if summary.get("complete") is True else None
+
+
+def command_as_typed() -> str:
+    """The command line as the user typed it (``python -m qdrl_torchrl.train ...``)."""
+    return shlex.join(getattr(sys, "orig_argv", sys.argv))
+
+
+def code_version() -> dict:
+    """The package version and, in a git checkout, its commit and whether the tree was dirty."""
+    try:
+        version = metadata.version("qdrl_torchrl")
+    except metadata.PackageNotFoundError:
+        version = None
+    code = {"version": version, "git_commit": None, "git_dirty": None}
+    root = Path(__file__).resolve().parents[2]
+
+    def git(*args: str) -> str | None:
+        try:
+            done = subprocess.run(["git", "-C", str(root), *args], capture_output=True, text=True, timeout=10)
+        except (OSError, subprocess.SubprocessError):
+            return None
+        return done.stdout if done.returncode == 0 else None
+
+    commit = git("rev-parse", "HEAD")
+    if commit:
+        code["git_commit"] = commit.strip()
+        status = git("status", "--porcelain", "--untracked-files=no")
+        code["git_dirty"] = None if status is None else bool(status.strip())
+    return code
 
 
 def make_meta(seed: int, name: str, eval_mode: str) -> dict:
@@ -83,17 +138,43 @@ def make_meta(seed: int, name: str, eval_mode: str) -> dict:
         "seed": int(seed),
         "run_name": name,
         "started": datetime.now(timezone.utc).isoformat(timespec="seconds"),
-        "command": " ".join([Path(sys.argv[0]).name, *sys.argv[1:]]),
+        "command": command_as_typed(),
         "host": platform.node(),
         "versions": package_versions(),
+        "code": code_version(),
         "eval_mode": eval_mode,
     }
 
 
+def remove_empty_dirs(run_dir: Path, names=("videos", "texts")) -> None:
+    """Remove the empty folders TorchRL's CSVLogger makes for media this package never logs."""
+    for name in names:
+        try:
+            (Path(run_dir) / name).rmdir()
+        except OSError:  # absent or not empty: leave it
+            pass
+
+
+def _step_of(line: str) -> int | None:
+    """The step of a ``step,value`` line; None if it does not parse."""
+    step, sep, value = line.partition(",")
+    try:
+        float(value)
+        return int(step) if sep else None
+    except ValueError:
+        return None
+
+
 def truncate_scalars(scalars_dir: Path, last_step: int) -> None:
-    """Drop CSV lines logged after ``last_step`` (a resumed run logs them again)."""
+    """Drop CSV lines logged after ``last_step`` (a resumed run logs them again).
+
+    A last line without its newline was cut short by a kill (``300,4.`` of ``300,4.25``) and is
+    dropped too, as is any line that does not parse.
+    """
     for csv in Path(scalars_dir).rglob("*.csv"):
-        lines = csv.read_text().splitlines()
-        kept = [ln for ln in lines if ln and int(float(ln.split(",", 1)[0])) <= last_step]
-        if len(kept) != len(lines):
+        text = csv.read_text()
+        lines = text.splitlines()
+        whole = lines if text.endswith("\n") else lines[:-1]
+        kept = [ln for ln in whole if (step := _step_of(ln)) is not None and step <= last_step]
+        if kept != lines:
             write_atomic(csv, "".join(f"{ln}\n" for ln in kept))

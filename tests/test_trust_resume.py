@@ -1,0 +1,129 @@
+"""Stopped or killed runs resume bit-identically (every CSV but the timings), seeded or not."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+from hydra import compose, initialize_config_dir
+
+from qdrl_torchrl.config import CONF_DIR, ConfigError
+from qdrl_torchrl.train import run
+from qdrl_torchrl.training.checkpoint import load_checkpoint
+
+ARGS = ["env=3x3", "+model=nn-16x16", "max_iterations=700", "init_random_frames=100", "eval.every=50",
+        "checkpoint_every=300", "log_every=50", "progress=false"]
+SUMMARY_KEYS = ("solved", "steps_to_solve", "best_eval_reward", "best_eval_iteration", "final_eval_reward",
+                "iterations", "episodes", "params", "seed")
+
+
+def train_cmd(out: Path, *args: str) -> list[str]:
+    return [sys.executable, "-m", "qdrl_torchrl.train", f"out_dir={out}", *ARGS, *args]
+
+
+def start(cmd: list[str], cwd: Path) -> subprocess.Popen:
+    env = {**os.environ, "PYTHONUNBUFFERED": "1"}
+    return subprocess.Popen(cmd, cwd=cwd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+def wait_for(path_glob: str, root: Path, proc: subprocess.Popen, timeout: float = 300) -> Path:
+    """The first file matching ``path_glob`` under ``root`` once it exists (while ``proc`` runs)."""
+    deadline = time.time() + timeout
+    while time.time() < deadline and proc.poll() is None:
+        found = sorted(root.glob(path_glob))
+        if found and found[0].stat().st_size > 0:
+            return found[0]
+        time.sleep(0.05)
+    raise AssertionError(f"{path_glob} did not appear under {root} while the run was going")
+
+
+def scalars(run_dir: Path) -> dict[str, str]:
+    """Every CSV's text, the wall-clock timings (``time/*``) left out."""
+    root = run_dir / "scalars"
+    return {str(p.relative_to(root)): p.read_text() for p in sorted(root.rglob("*.csv"))
+            if p.relative_to(root).parts[0] != "time"}
+
+
+def assert_same_run(straight: Path, resumed: Path) -> None:
+    a = json.loads((straight / "summary.json").read_text())
+    b = json.loads((resumed / "summary.json").read_text())
+    assert {k: a[k] for k in SUMMARY_KEYS} == {k: b[k] for k in SUMMARY_KEYS}
+    left, right = scalars(straight), scalars(resumed)
+    assert "train/loss.csv" in left and left.keys() == right.keys()
+    for name in left:
+        assert left[name] == right[name], name
+
+
+@pytest.fixture(scope="module")
+def straight(tmp_path_factory):
+    """The uninterrupted run (seed 11) that the stopped ones must reproduce."""
+    out = tmp_path_factory.mktemp("straight")
+    subprocess.run(train_cmd(out, "seed=11"), check=True, capture_output=True, cwd=out)
+    return out / "3x3-nn-16x16-seed11"
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("sig,status", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
+def test_a_signal_stops_with_a_checkpoint_and_the_resumed_run_is_bit_identical(straight, tmp_path, sig, status):
+    out = tmp_path / "runs"
+    cmd = train_cmd(out, "seed=11")
+    proc = start(cmd, tmp_path)
+    run_dir = out / "3x3-nn-16x16-seed11"
+    wait_for("scalars/train/loss.csv", run_dir, proc)
+    proc.send_signal(sig)
+    _, err = proc.communicate(timeout=300)
+    assert proc.returncode == status, err
+    assert not (run_dir / "summary.json").exists(), "the run finished before the signal"
+    iteration = load_checkpoint(run_dir / "checkpoint.pt")["loop"]["iteration"]
+    assert 0 < iteration < 700
+    last = [ln for ln in err.splitlines() if ln.strip()][-1]
+    assert last == (f"stopped by {sig.name}: checkpoint at iteration {iteration} in {run_dir}; resume with: "
+                    f"{' '.join(cmd)}")
+    again = subprocess.run(cmd, capture_output=True, text=True, cwd=tmp_path)
+    assert again.returncode == 0, again.stderr
+    assert f"resuming from {run_dir / 'checkpoint.pt'} at iteration {iteration}" in again.stdout
+    assert_same_run(straight, run_dir)
+
+
+@pytest.mark.slow
+def test_an_unseeded_killed_run_is_resumed_by_the_same_command(tmp_path):
+    out = tmp_path / "runs"
+    proc = start(train_cmd(out), tmp_path)
+    checkpoint = wait_for("*/checkpoint.pt", out, proc)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    run_dir = checkpoint.parent
+    assert not (run_dir / "summary.json").exists(), "the run finished before it could be killed"
+    seed = json.loads((run_dir / "meta.json").read_text())["seed"]
+    again = subprocess.run(train_cmd(out), capture_output=True, text=True, cwd=tmp_path)
+    assert again.returncode == 0, again.stderr
+    assert f"resuming the incomplete run of this config: {run_dir} (seed={seed})" in again.stdout
+    assert [p.name for p in out.iterdir() if not p.name.startswith(".")] == [run_dir.name]
+    reference = tmp_path / "reference"
+    subprocess.run(train_cmd(reference, f"seed={seed}"), check=True, capture_output=True, cwd=tmp_path)
+    assert_same_run(reference / run_dir.name, run_dir)
+    third = subprocess.run(train_cmd(out), capture_output=True, text=True, cwd=tmp_path)
+    assert third.returncode == 0 and f"complete already, skipped: {run_dir}" in third.stdout
+
+
+def test_an_unseeded_command_with_two_incomplete_runs_asks_which(tmp_path):
+    tiny = ["env=3x3", "+model=nn-16x16", "max_iterations=20", "init_random_frames=64", "eval.every=10",
+            "progress=false", f"out_dir={tmp_path}"]
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        seeded = [compose("config", overrides=[*tiny, f"seed={seed}"]) for seed in (1, 2)]
+        unseeded = compose("config", overrides=tiny)
+        other = compose("config", overrides=[*tiny, "env.gamma=0.9"])
+    for cfg in seeded:
+        run(cfg)
+        (tmp_path / f"3x3-nn-16x16-seed{cfg.seed}" / "summary.json").unlink()
+    with pytest.raises(ConfigError, match=r"^2 incomplete runs of this config in out_dir=.*: 3x3-nn-16x16-seed1, "
+                                          r"3x3-nn-16x16-seed2; expected seed=N or run_dir="):
+        run(unseeded)
+    summary = run(other)  # another config is a new run with a new seed
+    assert summary["complete"] and summary["seed"] not in (1, 2)
