@@ -92,33 +92,44 @@ def test_a_signal_stops_with_a_checkpoint_and_the_resumed_run_is_bit_identical(s
 
 
 @pytest.mark.slow
-def test_an_unseeded_killed_run_is_resumed_by_the_same_command(tmp_path):
+def test_a_killed_run_resumes_bit_identically(straight, tmp_path):
     out = tmp_path / "runs"
-    proc = start(train_cmd(out), tmp_path)
-    checkpoint = wait_for("*/checkpoint.pt", out, proc)
+    cmd = train_cmd(out, "seed=11")
+    proc = start(cmd, tmp_path)
+    run_dir = out / "3x3-nn-16x16-seed11"
+    wait_for("checkpoint.pt", run_dir, proc)
     proc.send_signal(signal.SIGKILL)
     proc.wait()
-    run_dir = checkpoint.parent
     assert not (run_dir / "summary.json").exists(), "the run finished before it could be killed"
-    seed = json.loads((run_dir / "meta.json").read_text())["seed"]
-    again = subprocess.run(train_cmd(out), capture_output=True, text=True, cwd=tmp_path)
+    again = subprocess.run(cmd, capture_output=True, text=True, cwd=tmp_path)
     assert again.returncode == 0, again.stderr
-    assert f"resuming the incomplete run of this config: {run_dir} (seed={seed})" in again.stdout
-    assert [p.name for p in out.iterdir() if not p.name.startswith(".")] == [run_dir.name]
-    reference = tmp_path / "reference"
-    subprocess.run(train_cmd(reference, f"seed={seed}"), check=True, capture_output=True, cwd=tmp_path)
-    assert_same_run(reference / run_dir.name, run_dir)
-    third = subprocess.run(train_cmd(out), capture_output=True, text=True, cwd=tmp_path)
-    assert third.returncode == 0 and f"complete already, skipped: {run_dir}" in third.stdout
+    assert_same_run(straight, run_dir)
+
+
+def tiny_cfg(out: Path, *overrides: str):
+    tiny = ["env=3x3", "+model=nn-16x16", "max_iterations=20", "init_random_frames=64", "eval.every=10",
+            "progress=false", f"out_dir={out}"]
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        return compose("config", overrides=[*tiny, *overrides])
+
+
+def test_an_unseeded_command_resumes_its_incomplete_run_then_skips_it(tmp_path, capsys):
+    first = run(tiny_cfg(tmp_path))
+    (run_dir,) = [p for p in tmp_path.iterdir() if not p.name.startswith(".")]
+    assert run_dir.name == f"3x3-nn-16x16-seed{first['seed']}"
+    (run_dir / "summary.json").unlink()  # as if it had been killed
+    capsys.readouterr()
+    again = run(tiny_cfg(tmp_path))
+    assert f"resuming the incomplete run of this config: {run_dir} (seed={first['seed']})" in capsys.readouterr().out
+    assert again["seed"] == first["seed"] and again["complete"]
+    run(tiny_cfg(tmp_path))
+    assert f"complete already, skipped: {run_dir}" in capsys.readouterr().out
+    assert [p for p in tmp_path.iterdir() if not p.name.startswith(".")] == [run_dir]
 
 
 def test_an_unseeded_command_with_two_incomplete_runs_asks_which(tmp_path):
-    tiny = ["env=3x3", "+model=nn-16x16", "max_iterations=20", "init_random_frames=64", "eval.every=10",
-            "progress=false", f"out_dir={tmp_path}"]
-    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
-        seeded = [compose("config", overrides=[*tiny, f"seed={seed}"]) for seed in (1, 2)]
-        unseeded = compose("config", overrides=tiny)
-        other = compose("config", overrides=[*tiny, "env.gamma=0.9"])
+    seeded = [tiny_cfg(tmp_path, f"seed={seed}") for seed in (1, 2)]
+    unseeded, other = tiny_cfg(tmp_path), tiny_cfg(tmp_path, "algo.gamma=0.9")
     for cfg in seeded:
         run(cfg)
         (tmp_path / f"3x3-nn-16x16-seed{cfg.seed}" / "summary.json").unlink()
