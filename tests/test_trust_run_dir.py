@@ -185,3 +185,21 @@ def test_progress_lines_in_a_log_and_a_bar_from_the_first_random_step(tmp_path, 
     run(compose_cfg(*TINY, f"out_dir={tmp_path / 'bar'}", "progress=true"))
     err = capsys.readouterr().err
     assert "random:" in err and err.index("random:") < err.index("train:")
+
+
+def test_disk_full_while_writing_a_run_file_leaves_the_old_file_and_no_temporary(tmp_path, monkeypatch):
+    import errno
+
+    from qdrl_torchrl.training import run_files
+
+    target = tmp_path / "summary.json"
+    run_files.write_json(target, {"complete": False})
+
+    def fsync(fd):
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(os, "fsync", fsync)
+    with pytest.raises(run_files.RunFileError, match=f"^no space left on {tmp_path} while writing summary.json"):
+        run_files.write_json(target, {"complete": True})
+    assert json.loads(target.read_text()) == {"complete": False}
+    assert [p.name for p in tmp_path.iterdir()] == ["summary.json"]

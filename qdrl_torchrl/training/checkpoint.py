@@ -98,9 +98,9 @@ def save_checkpoint(path: Path, *, loss_module, optimizer, buffer, target_update
     except OSError as exc:
         tmp.unlink(missing_ok=True)
         if exc.errno == errno.ENOSPC:
-            raise CheckpointError(f"no space left on {path.parent} while writing checkpoint {path.name}; "
-                                  "expected free space: free some and rerun the same command to resume "
-                                  "from the previous checkpoint") from None
+            raise CheckpointError(f"no space left on {path.parent} while writing checkpoint {path.name} "
+                                  "(the previous one is kept); free some space and rerun the same command "
+                                  "to resume") from None
         raise
 
 
@@ -131,11 +131,10 @@ def load_checkpoint(path: Path) -> dict:
 
 def check_state_dict(expected: dict, loaded: dict, path: Path) -> None:
     """Raise ``CheckpointError`` unless ``loaded`` has exactly ``expected``'s keys and shapes."""
-    online_first = lambda k: (k.startswith("target_"), k)  # noqa: E731  (the target net repeats them)
-    missing = sorted(set(expected) - set(loaded), key=online_first)
-    unexpected = sorted(set(loaded) - set(expected), key=online_first)
+    missing = sorted(set(expected) - set(loaded), key=_online_first)
+    unexpected = sorted(set(loaded) - set(expected), key=_online_first)
     shapes = [f"{k} {tuple(loaded[k].shape)} vs {tuple(expected[k].shape)}"
-              for k in sorted(set(expected) & set(loaded), key=online_first)
+              for k in sorted(set(expected) & set(loaded), key=_online_first)
               if hasattr(expected[k], "shape") and tuple(getattr(loaded[k], "shape", ())) != tuple(expected[k].shape)]
     if missing or unexpected or shapes:
         parts = []
@@ -147,6 +146,11 @@ def check_state_dict(expected: dict, loaded: dict, path: Path) -> None:
             parts.append(f"shapes differ: {_few(shapes)}")
         raise CheckpointError(f"{path} does not fit the model this run's config.yaml builds ({'; '.join(parts)}); "
                               "expected a checkpoint of the same architecture and size")
+
+
+def _online_first(key: str) -> tuple:
+    """Online-network keys before the target network's (which repeat them)."""
+    return key.startswith("target_"), key
 
 
 def _few(items: list[str], n: int = 3) -> str:

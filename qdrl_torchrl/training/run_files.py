@@ -16,6 +16,7 @@ colleagues on a shared cluster can read a run.
 
 from __future__ import annotations
 
+import errno
 import json
 import os
 import platform
@@ -70,12 +71,19 @@ def write_atomic(path: Path, text: str) -> None:
     """Write ``text`` to ``path`` so that readers see the old file or the whole new one."""
     path = Path(path)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    os.fchmod(fd, umask_mode())
-    with os.fdopen(fd, "w") as fh:
-        fh.write(text)
-        fh.flush()
-        os.fsync(fh.fileno())
-    os.replace(tmp, path)
+    try:
+        os.fchmod(fd, umask_mode())
+        with os.fdopen(fd, "w") as fh:
+            fh.write(text)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException as exc:
+        Path(tmp).unlink(missing_ok=True)
+        if isinstance(exc, OSError) and exc.errno == errno.ENOSPC:
+            raise RunFileError(f"no space left on {path.parent} while writing {path.name}; free some space "
+                               "and rerun the same command to resume") from None
+        raise
 
 
 def write_json(path: Path, obj: dict) -> None:
