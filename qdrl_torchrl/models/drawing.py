@@ -1,10 +1,12 @@
-"""Text drawing of a re-uploading PQC, in the spirit of ``qml.draw``."""
+"""Text drawing of a re-uploading circuit (any spec), in the spirit of ``qml.draw``."""
 
 from __future__ import annotations
 
 from torch import nn
 
 __all__ = ["draw_circuit"]
+
+_TWO_QUBIT_MARKS = {"cz": ("●", "Z"), "cnot": ("●", "X"), "swap": ("x", "x")}  # (q0, q1)
 
 
 def _unwrap(net: nn.Module):
@@ -32,7 +34,8 @@ def draw_circuit(net: nn.Module, *, layers: int | None = None, decimals: int | N
         2: ──RX──RY──RZ──────╰Z──╰●──RX[s2]──RX──RY──RZ──────╰Z──╰●─┤  <Z>
     """
     pqc = _unwrap(net)
-    n_q, n_layers = pqc.n_qubits, pqc.n_layers
+    spec = pqc.spec
+    n_q, n_layers = spec.n_qubits, spec.n_layers
     shown = n_layers if layers is None else max(0, min(int(layers), n_layers))
     theta = pqc.theta.detach().cpu()
     lam = pqc.input_scale.detach().cpu()
@@ -41,40 +44,33 @@ def draw_circuit(net: nn.Module, *, layers: int | None = None, decimals: int | N
     def val(x) -> str:
         return f"{float(x):.{decimals}f}"
 
-    def par(l):
-        for k, g in enumerate(("RX", "RY", "RZ")):
-            columns.append({q: g if decimals is None else f"{g}({val(theta[l, q, k])})" for q in range(n_q)})
+    def var(row):
+        for k, a in enumerate(spec.variational_axes):
+            g = "R" + a.upper()
+            columns.append({q: g if decimals is None else f"{g}({val(theta[row, q, k])})" for q in range(n_q)})
 
     def ent():
-        pairs = [(q, q + 1) for q in range(n_q - 1)] + ([(n_q - 1, 0)] if n_q > 2 else [])
-        for a, b in pairs:
+        for gate, a, b in spec.entangler:
             lo, hi = min(a, b), max(a, b)
             col = {q: "│" for q in range(lo + 1, hi)}
-            col[lo] = "╭●" if lo == a else "╭Z"
-            col[hi] = "╰Z" if lo == a else "╰●"
+            mark_a, mark_b = _TWO_QUBIT_MARKS[gate]
+            col[lo] = "╭" + (mark_a if lo == a else mark_b)
+            col[hi] = "╰" + (mark_b if lo == a else mark_a)
             columns.append(col)
 
     def enc(l):
-        if pqc.encoding == "pqc1":
-            gates = [[("RX", q)] for q in range(n_q)]
-        else:
-            nf = pqc.n_features
-            gates = [[(g, (3 * q + k) % nf) for k, g in enumerate(("RX", "RY", "RX"))] for q in range(n_q)]
-        for k in range(len(gates[0])):
+        for k in range(spec.n_enc):
             col = {}
             for q in range(n_q):
-                g, f = gates[q][k]
+                g, f = "R" + spec.encoding_axes[q][k].upper(), spec.feature_table[l][q][k]
                 col[q] = f"{g}[s{f}]" if decimals is None else f"{g}[{val(lam[l, q, k])}*s{f}]"
             columns.append(col)
 
-    par(0)
-    ent()
-    for l in range(shown):
-        enc(l)
-        par(l + 1)
-        ent()
-    if shown < n_layers:
-        columns.append({q: "···" for q in range(n_q)})
+    for kind, i in spec.blocks():
+        if kind == "enc" and i >= shown:
+            columns.append({q: "···" for q in range(n_q)})
+            break
+        {"var": var, "enc": enc, "ent": lambda _: ent()}[kind](i)
 
     width = len(str(n_q - 1))
     lines = [f"{q:>{width}}: ─" for q in range(n_q)]
@@ -85,14 +81,12 @@ def draw_circuit(net: nn.Module, *, layers: int | None = None, decimals: int | N
             if cell == "│":
                 cell = "│".ljust(w, "─")
             lines[q] += "─" + cell.ljust(w, "─") + "─"
-    if pqc.readout == "single":
-        for q in range(n_q):
-            lines[q] += "┤  <Z>" if q < pqc.n_actions else "┤"
-    else:
-        for q in range(n_q):
-            j, r = divmod(q, 2)
-            if j < pqc.n_actions:
-                lines[q] += ("┤ ╭<Z@Z>" if r == 0 else "┤ ╰<Z@Z>")
-            else:
-                lines[q] += "┤"
-    return "\n".join(lines)
+    ends = {q: "┤" for q in range(n_q)}
+    for qubits in spec.readout:
+        label = "@".join("Z" for _ in qubits)
+        if len(qubits) == 1:
+            ends[qubits[0]] = "┤  <Z>"
+        else:
+            for j, q in enumerate(sorted(qubits)):
+                ends[q] = ("┤ ╭" if j == 0 else "┤ ╰" if j == len(qubits) - 1 else "┤ ├") + f"<{label}>"
+    return "\n".join(lines[q] + ends[q] for q in range(n_q))

@@ -1,18 +1,20 @@
-"""Config -> Q-network: the one builder the training code calls, and Adam parameter groups."""
+"""Config -> Q-network: the one builder the training code calls, its label, and Adam parameter groups."""
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import dataclasses
+from collections.abc import Mapping, Sequence
 
 from torch import nn
 
+from qdrl_torchrl.models.circuits import CircuitSpec, circuit_from_config, circuit_names, readout_qubits
 from qdrl_torchrl.models.mlp import MLP, check_units
-from qdrl_torchrl.models.pqc import BACKENDS, READOUTS, ReuploadingPQC
+from qdrl_torchrl.models.pqc import BACKENDS, ReuploadingPQC, spec_from_arguments
 from qdrl_torchrl.models.value_module import QuantumValueModule
 
-__all__ = ["ARCHS", "make_qnet", "parameter_groups", "count_parameters", "default_n_qubits"]
+__all__ = ["ARCHS", "make_qnet", "make_circuit", "model_label", "parameter_groups", "count_parameters"]
 
-ARCHS = ("nn", "pqc1", "pqc3")
+ARCHS = ("nn", "pqc")  # and every registered circuit name, as "pqc" with that circuit
 PQC_PARAMETER_NAMES = ("theta", "input_scale", "output_scale")
 
 
@@ -21,12 +23,44 @@ def count_parameters(module: nn.Module) -> int:
     return sum(p.numel() for p in module.parameters() if p.requires_grad)
 
 
-def default_n_qubits(arch: str, n_features: int) -> int:
-    """PQC-1: one qubit per feature; PQC-3: 3 qubits for 3 features (the static worlds), else
-    one qubit per feature (12 for the dynamic world)."""
-    if arch == "pqc3" and n_features == 3:
-        return 3
-    return n_features
+def make_circuit(
+    circuit: str | Mapping | CircuitSpec, n_features: int, n_actions: int, *,
+    layers: int | None = None, n_qubits: int | None = None, readout: str | None = None,
+) -> CircuitSpec:
+    """The circuit of a PQC Q-network: a registered name, plain fields (a ``conf/circuit`` file,
+    see :func:`~qdrl_torchrl.models.circuits.circuit_from_config`) or a spec (checked against the
+    world's ``n_features`` and ``n_actions``).  ``readout`` (``single``/``pairs``), if given,
+    replaces the circuit's readout."""
+    if isinstance(circuit, CircuitSpec):
+        for name, want in (("n_features", n_features), ("n_actions", n_actions)):
+            if getattr(circuit, name) != want:
+                raise ValueError(f"circuit: expected {name} == {want} (the world's); got {getattr(circuit, name)}")
+        spec = circuit
+    else:
+        if layers is None or isinstance(layers, bool) or not isinstance(layers, int) or layers < 1:
+            raise ValueError(f"layers: expected an int >= 1 for a PQC; got {layers!r}")
+        if isinstance(circuit, str):
+            if circuit not in circuit_names():
+                raise ValueError(f"circuit: expected one of {circuit_names()} or a circuit's fields; got {circuit!r}")
+            return spec_from_arguments(n_qubits if n_qubits is not None else n_features, layers,
+                                       circuit, n_features, n_actions, readout or "single")
+        if not isinstance(circuit, Mapping):
+            raise ValueError(f"circuit: expected a name, a mapping of fields or a CircuitSpec; got {circuit!r}")
+        spec = circuit_from_config(circuit, n_qubits=n_qubits, n_layers=layers,
+                                   n_features=n_features, n_actions=n_actions)
+    if readout is not None:
+        spec = dataclasses.replace(spec, readout=readout_qubits(readout, n_actions))
+    return spec
+
+
+def model_label(module: nn.Module) -> tuple[str, str]:
+    """``(arch, size)`` of a Q-network for run names and summaries: ``("nn", "16x8")`` for an MLP,
+    the circuit's ``(name, "L<layers>")`` for a PQC."""
+    net = getattr(module, "module", module)
+    spec = getattr(net, "spec", None)
+    if spec is not None:
+        return spec.name, spec.size
+    return "nn", "x".join(str(u) for u in net.units)
 
 
 def make_qnet(
@@ -36,20 +70,27 @@ def make_qnet(
     *,
     layers: int | None = None,
     units: Sequence[int] | None = None,
+    circuit: str | Mapping | CircuitSpec | None = None,
     n_qubits: int | None = None,
-    readout: str = "single",
+    readout: str | None = None,
     backend: str = "fast",
 ) -> tuple[QuantumValueModule, int]:
-    """Build the Q-network of SPEC.md section 2 as a ``QuantumValueModule``.
+    """Build the Q-network as a ``QuantumValueModule``.
 
     Args:
-        arch: ``"nn"`` (classical baseline), ``"pqc1"`` or ``"pqc3"``.
+        arch: ``"nn"`` (classical baseline), ``"pqc"`` (the circuit ``circuit``), or a
+            registered circuit name (``"pqc1"``, ``"pqc3"``, ...), short for ``arch="pqc",
+            circuit=<name>``.
         n_features: observation length (3 in the static worlds, 12 in the dynamic one).
         n_actions: number of actions (3 for the Turtlebot worlds).
-        layers: PQC layers ``L >= 1`` (required for a PQC, must be None for ``"nn"``).
+        layers: PQC layers ``L >= 1`` (required for a PQC unless ``circuit`` is a spec; must be
+            None for ``"nn"``).
         units: ``(u1, u2)`` hidden sizes (required for ``"nn"``, must be None for a PQC).
-        n_qubits: PQC qubits; default :func:`default_n_qubits`.  PQC-1 needs ``n_features``.
-        readout: PQC readout, ``"single"`` (``<Z_j> w_j``) or ``"pairs"`` (``<Z_2j Z_2j+1> w_j``).
+        circuit: for ``arch="pqc"``: a registered name, a circuit's plain fields (a
+            ``conf/circuit/*.yaml``) or a :class:`CircuitSpec`.
+        n_qubits: PQC qubits; default one per feature (or the circuit file's ``n_qubits``).
+        readout: PQC readout preset replacing the circuit's, ``"single"`` (``<Z_j> w_j``) or
+            ``"pairs"`` (``<Z_2j Z_2j+1> w_j``); default the circuit's own.
         backend: PQC simulator, ``"fast"`` or ``"pennylane"`` (needs the ``pennylane`` extra).
 
     Returns:
@@ -57,41 +98,38 @@ def make_qnet(
         number of trainable parameters.
 
     Example:
-        >>> module, n = make_qnet("pqc3", 3, 3, layers=24)
+        >>> module, n = make_qnet("pqc", 3, 3, circuit="pqc3", layers=24)
         >>> n
         444
     """
-    if arch not in ARCHS:
-        raise ValueError(f"arch: expected one of {ARCHS}; got {arch!r}")
+    if arch not in ARCHS and arch not in circuit_names():
+        raise ValueError(f"arch: expected one of {ARCHS + circuit_names()}; got {arch!r}")
     for name, v in (("n_features", n_features), ("n_actions", n_actions)):
         if isinstance(v, bool) or not isinstance(v, int) or v < 1:
             raise ValueError(f"{name}: expected an int >= 1; got {v!r}")
     if backend not in BACKENDS:
         raise ValueError(f"backend: expected one of {BACKENDS}; got {backend!r}")
-    if readout not in READOUTS:
-        raise ValueError(f"readout: expected one of {READOUTS}; got {readout!r}")
     if arch == "nn":
         if layers is not None:
             raise ValueError(f"layers: expected None for arch 'nn' (it takes units); got {layers!r}")
         if n_qubits is not None:
             raise ValueError(f"n_qubits: expected None for arch 'nn'; got {n_qubits!r}")
+        if circuit is not None:
+            raise ValueError(f"circuit: expected None for arch 'nn'; got {circuit!r}")
         if units is None:
             raise ValueError("units: expected a list of 2 positive ints (u1, u2) for arch 'nn'; got None")
         net = MLP(n_features, n_actions, check_units(units))
     else:
         if units is not None:
             raise ValueError(f"units: expected None for arch {arch!r} (it takes layers); got {units!r}")
-        if layers is None or isinstance(layers, bool) or not isinstance(layers, int) or layers < 1:
-            raise ValueError(f"layers: expected an int >= 1 for arch {arch!r}; got {layers!r}")
-        if n_qubits is None:
-            n_qubits = default_n_qubits(arch, n_features)
-        if arch == "pqc1" and n_qubits != n_features:
-            raise ValueError(
-                f"n_qubits: expected n_qubits == n_features ({n_features}) for PQC-1; got {n_qubits!r}"
-            )
-        net = ReuploadingPQC(
-            n_qubits, layers, arch, n_features, n_actions, readout=readout, backend=backend
-        )
+        if arch != "pqc":
+            if circuit is not None and circuit != arch:
+                raise ValueError(f"circuit: expected None with arch {arch!r} (a circuit name); got {circuit!r}")
+            circuit = arch
+        elif circuit is None:
+            raise ValueError(f"circuit: expected a circuit name from {circuit_names()}, fields or a spec for arch 'pqc'; got None")
+        spec = make_circuit(circuit, n_features, n_actions, layers=layers, n_qubits=n_qubits, readout=readout)
+        net = ReuploadingPQC(spec, backend=backend)
     module = QuantumValueModule(net)
     return module, count_parameters(module)
 

@@ -1,4 +1,4 @@
-"""PennyLane backend and export of the re-uploading PQCs (optional extra).
+"""PennyLane backend and export of any re-uploading circuit spec (optional extra).
 
 ``pip install qdrl_torchrl[pennylane]`` installs PennyLane.  Two uses:
 
@@ -36,58 +36,51 @@ def require_pennylane():
     return qml
 
 
-def circuit_ops(qml, theta, input_scale, x, n_qubits: int, encoding: str, n_features: int):
-    """Queue the gates of the circuit (SPEC.md section 2) on wires ``0..Q-1``.
+_GATES = {"x": "RX", "y": "RY", "z": "RZ", "cz": "CZ", "cnot": "CNOT", "swap": "SWAP"}
 
-    ``theta (L+1, Q, 3)``, ``input_scale (L, Q, n_enc)``; ``x`` is one observation ``(F,)`` or a
+
+def circuit_ops(qml, spec, theta, input_scale, x):
+    """Queue the gates of ``spec`` (a :class:`~qdrl_torchrl.models.circuits.CircuitSpec`) on wires
+    ``0..Q-1``.
+
+    ``theta`` and ``input_scale`` have the spec's shapes; ``x`` is one observation ``(F,)`` or a
     batch ``(B, F)`` (PennyLane parameter broadcasting).  Works for numpy and torch inputs.
     """
-    n_layers = input_scale.shape[0]
-    pairs = [(q, q + 1) for q in range(n_qubits - 1)] + ([(n_qubits - 1, 0)] if n_qubits > 2 else [])
-
-    def par(l):
-        for q in range(n_qubits):
-            qml.RX(theta[l, q, 0], wires=q)
-            qml.RY(theta[l, q, 1], wires=q)
-            qml.RZ(theta[l, q, 2], wires=q)
-
-    def ent():
-        for a, b in pairs:
-            qml.CZ(wires=[a, b])
-
-    def feat(i):
-        return x[..., i]
-
-    par(0)
-    ent()
-    for l in range(n_layers):
-        for q in range(n_qubits):
-            if encoding == "pqc1":
-                qml.RX(qml.math.arctan(input_scale[l, q, 0] * feat(q)), wires=q)
-            else:
-                f = [(3 * q + k) % n_features for k in range(3)]
-                qml.RX(qml.math.arctan(input_scale[l, q, 0] * feat(f[0])), wires=q)
-                qml.RY(qml.math.arctan(input_scale[l, q, 1] * feat(f[1])), wires=q)
-                qml.RX(qml.math.arctan(input_scale[l, q, 2] * feat(f[2])), wires=q)
-        par(l + 1)
-        ent()
+    act = qml.math.arctan if spec.activation == "atan" else (lambda v: v)
+    for kind, i in spec.blocks():
+        if kind == "var":
+            for q in range(spec.n_qubits):
+                for k, a in enumerate(spec.variational_axes):
+                    getattr(qml, _GATES[a])(theta[i, q, k], wires=q)
+        elif kind == "enc":
+            for q, axes in enumerate(spec.encoding_axes):
+                for k, a in enumerate(axes):
+                    f = spec.feature_table[i][q][k]
+                    getattr(qml, _GATES[a])(act(input_scale[i, q, k] * x[..., f]), wires=q)
+        else:
+            for gate, a, b in spec.entangler:
+                getattr(qml, _GATES[gate])(wires=[a, b])
 
 
-def _measurements(qml, readout: str, n_actions: int):
-    if readout == "single":
-        return [qml.expval(qml.PauliZ(j)) for j in range(n_actions)]
-    return [qml.expval(qml.PauliZ(2 * j) @ qml.PauliZ(2 * j + 1)) for j in range(n_actions)]
+def _measurements(qml, spec):
+    out = []
+    for qubits in spec.readout:
+        obs = qml.PauliZ(qubits[0])
+        for q in qubits[1:]:
+            obs = obs @ qml.PauliZ(q)
+        out.append(qml.expval(obs))
+    return out
 
 
 @functools.lru_cache(maxsize=32)
-def _torch_qnode(n_qubits, encoding, n_features, readout, n_actions):
+def _torch_qnode(spec):
     qml = require_pennylane()
-    dev = qml.device("default.qubit", wires=n_qubits)
+    dev = qml.device("default.qubit", wires=spec.n_qubits)
 
     @qml.qnode(dev, interface="torch", diff_method="backprop")
     def circuit(theta, input_scale, x):
-        circuit_ops(qml, theta, input_scale, x, n_qubits, encoding, n_features)
-        return _measurements(qml, readout, n_actions)
+        circuit_ops(qml, spec, theta, input_scale, x)
+        return _measurements(qml, spec)
 
     return circuit
 
@@ -95,9 +88,7 @@ def _torch_qnode(n_qubits, encoding, n_features, readout, n_actions):
 def pennylane_expectations(module, x: torch.Tensor) -> torch.Tensor:
     """Readout expectations ``(B, n_actions)`` of ``module`` (a ``ReuploadingPQC``) on ``x (B, F)``
     computed by PennyLane ``default.qubit`` (torch interface, backprop), in ``x``'s dtype."""
-    qnode = _torch_qnode(
-        module.n_qubits, module.encoding, module.n_features, module.readout, module.n_actions
-    )
+    qnode = _torch_qnode(module.spec)
     out = qnode(module.theta, module.input_scale, x)
     out = torch.stack([torch.as_tensor(o) for o in out], -1)
     return out.reshape(x.shape[0], module.n_actions).to(x.dtype)
@@ -133,13 +124,13 @@ def to_pennylane_qnode(
     theta = pqc.theta.detach().cpu().double().numpy().copy()
     lam = pqc.input_scale.detach().cpu().double().numpy().copy()
     w = pqc.output_scale.detach().cpu().double().numpy().copy()
-    q, enc, nf, ro, na = pqc.n_qubits, pqc.encoding, pqc.n_features, pqc.readout, pqc.n_actions
+    spec = pqc.spec
     if device is None:
-        device = qml.device("default.qubit", wires=q)
+        device = qml.device("default.qubit", wires=spec.n_qubits)
 
     def circuit(observation):
-        circuit_ops(qml, theta, lam, observation, q, enc, nf)
-        return _measurements(qml, ro, na)
+        circuit_ops(qml, spec, theta, lam, observation)
+        return _measurements(qml, spec)
 
     qnode = qml.QNode(circuit, device, interface=interface, **qnode_kwargs)
     if shots is not None:

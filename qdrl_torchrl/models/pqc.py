@@ -1,98 +1,103 @@
-"""The data re-uploading PQC Q-functions PQC-1 and PQC-3 (Hohenfeld et al. 2024, Sec. III-IV)."""
+"""The data re-uploading PQC Q-function of any :class:`~qdrl_torchrl.models.circuits.CircuitSpec`
+(the paper's PQC-1 and PQC-3 among them: Hohenfeld et al. 2024, Sec. III-IV)."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import torch
 from torch import nn
 
 from qdrl_torchrl.models import simulator as sim
+from qdrl_torchrl.models.circuits import CircuitSpec, get_circuit, readout_qubits
+from qdrl_torchrl.models.simulator.common import entangler_permutation, readout_matrix
 
-__all__ = ["ReuploadingPQC", "ENCODINGS", "READOUTS", "BACKENDS"]
+__all__ = ["ReuploadingPQC", "BACKENDS", "METHODS", "spec_from_arguments"]
 
-ENCODINGS = ("pqc1", "pqc3")
-READOUTS = ("single", "pairs")
 BACKENDS = ("fast", "pennylane")
 METHODS = ("auto", "dense", "grouped")
-DENSE_MAX_QUBITS = 4
+AUTO_DENSE_MAX_QUBITS = 4  # "auto": dense up to here (fewer operations), grouped above (less memory)
 
 
-def _check_int(name: str, value, minimum: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
-        raise ValueError(f"{name}: expected an int >= {minimum}; got {value!r}")
-    return value
+def spec_from_arguments(
+    n_qubits: int, n_layers: int, circuit: str = "pqc1", n_features: int | None = None,
+    n_actions: int = 3, readout: str = "single",
+) -> CircuitSpec:
+    """The spec of the keyword constructor: registered circuit ``circuit`` sized ``(n_qubits,
+    n_layers, n_features)``, with the readout preset ``readout`` (``single`` or ``pairs``)."""
+    spec = get_circuit(circuit, n_qubits=n_qubits, n_layers=n_layers,
+                       n_features=n_qubits if n_features is None else n_features, n_actions=n_actions)
+    ro = readout_qubits(readout, n_actions)
+    if max(max(r) for r in ro) >= spec.n_qubits:
+        limit = spec.n_qubits if readout == "single" else spec.n_qubits // 2
+        raise ValueError(
+            f"n_actions: expected <= {limit} for {spec.n_qubits} qubits and readout {readout!r}; got {n_actions}"
+        )
+    return spec if ro == spec.readout else dataclasses.replace(spec, readout=ro)
 
 
 class ReuploadingPQC(nn.Module):
     r"""Data re-uploading parameterized quantum circuit as a Q-function ``s -> Q(s, .)``.
 
-    The circuit (SPEC.md section 2; paper eq. (6)-(9)) on ``Q`` qubits with ``L`` layers is
+    The circuit is the spec's (see :mod:`qdrl_torchrl.models.circuits` for the maths):
 
     .. math::
 
-        U(s) = \prod_{l=1}^{L} \big[U_\text{ent}\, U_\text{par}(\theta_l)\, U_\text{in}(s; \lambda_l)\big]
-               \, U_\text{ent}\, U_\text{par}(\theta_0), \qquad |\psi(s)\rangle = U(s)|0\ldots0\rangle,
+        U(s) = \prod_{l=1}^{L} \big[U_\text{ent}\, U_\text{var}(\theta_l)\, U_\text{enc}(s; \lambda_{l-1})\big]
+               \, U_\text{ent}\, U_\text{var}(\theta_0), \qquad
+        Q(s, a_j) = \langle \psi(s) | \textstyle\prod_{q \in R_j} Z_q | \psi(s) \rangle\, w_j.
 
-    applied right to left (``U_par(theta_0)`` first):
+    The paper's circuits (``get_circuit("pqc1" | "pqc3", ...)``): ``U_var`` is ``RX RY RZ`` on
+    every qubit, ``U_ent`` a CZ ring, PQC-1 encodes ``RX(atan(lambda s[q]))`` on qubit ``q``,
+    PQC-3 ``RX RY RX`` of features ``(3q + k) mod F``.  Observations are raw (not normalised).
+    Qubit 0 is the most significant bit of a basis index (PennyLane's convention).
 
-    * ``U_par(theta_l)``: on every qubit ``q``, ``RX(theta[l,q,0])`` then ``RY(theta[l,q,1])`` then
-      ``RZ(theta[l,q,2])`` (time order);
-    * ``U_ent``: CZ on (0,1), (1,2), ..., (Q-2,Q-1) and, for Q > 2, (Q-1,0);
-    * ``U_in`` of **PQC-1** (``encoding="pqc1"``, needs ``n_qubits == n_features``): on qubit ``q``
-      ``RX(atan(lambda[l-1,q,0] * s[q]))``;
-    * ``U_in`` of **PQC-3** (``encoding="pqc3"``): on qubit ``q``
-      ``RX(atan(lambda[l-1,q,0] s[f0])) RY(atan(lambda[l-1,q,1] s[f1])) RX(atan(lambda[l-1,q,2] s[f2]))``
-      (time order) with ``f_k = (3q + k) mod n_features``;
-    * output, ``readout="single"``: ``Q(s, a_j) = <Z_j> w_j`` for ``j < n_actions``;
-      ``readout="pairs"`` (the CartPole baseline): ``Q(s, a_j) = <Z_{2j} Z_{2j+1}> w_j``.
+    Trainable parameters (names matter for the optimiser's groups):
 
-    Observations are raw (not normalised); ``atan`` maps them into ``(-pi/2, pi/2)``.  Qubit 0 is
-    the most significant bit of a basis index (PennyLane's convention).
-
-    Trainable parameters (exactly three; names matter for the optimiser's groups):
-
-    ============== ======================== ==================
-    name           shape                    initialisation
-    ============== ======================== ==================
-    ``theta``      ``(L+1, Q, 3)``          ``U(0, pi)``
-    ``input_scale`` ``(L, Q, n_enc)``       ``1`` (``n_enc`` = 1 for PQC-1, 3 for PQC-3)
-    ``output_scale`` ``(n_actions,)``       ``1``
-    ============== ======================== ==================
-
-    so ``|params| = 3Q(L+1) + Q n_enc L + n_actions``.
+    ================ ============================ ==================
+    name             shape                        initialisation
+    ================ ============================ ==================
+    ``theta``        ``(L + initial, Q, n_var)``  ``U(0, pi)``
+    ``input_scale``  ``(L, Q, n_enc)``            ``1`` (a buffer if not trainable)
+    ``output_scale`` ``(n_actions,)``             ``1``
+    ================ ============================ ==================
 
     Args:
-        n_qubits: ``Q``.
-        n_layers: ``L >= 1`` re-uploading layers.
-        encoding: ``"pqc1"`` or ``"pqc3"``.
-        n_features: length of an observation.
-        n_actions: number of Q-values (``<= n_qubits``; ``<= n_qubits // 2`` for ``"pairs"``).
-        readout: ``"single"`` or ``"pairs"``.
+        spec: a :class:`CircuitSpec`; or, the keyword convenience, ``n_qubits`` followed by
+            ``n_layers``, ``encoding`` (a registered circuit name, ``"pqc1"`` by default),
+            ``n_features`` (default ``n_qubits``), ``n_actions`` and ``readout`` (``"single"``
+            or ``"pairs"``: see :func:`spec_from_arguments`).
         backend: ``"fast"`` (this package's simulator) or ``"pennylane"`` (``default.qubit``,
             slow; needs ``pip install qdrl_torchrl[pennylane]``).
         method: fast backend's simulation method, ``"auto"`` (dense for ``Q <= 4``, else
-            grouped), ``"dense"`` or ``"grouped"`` (see :mod:`qdrl_torchrl.models.simulator`).
+            grouped), ``"dense"`` (``Q <= 5``) or ``"grouped"`` (see
+            :mod:`qdrl_torchrl.models.simulator`).
 
     Shapes and dtypes: ``forward(obs)`` takes ``[..., n_features]`` (any number of leading batch
     dimensions, none included) and returns ``[..., n_actions]``.  The computation runs in the
-    parameters' dtype (float32 by default): other input dtypes (float64, integers) are cast to it,
-    so float32 parameters give float32 Q-values.  The device is the input's, which must be the
-    parameters' device (move the module with ``.to(device)``).
+    parameters' dtype (float32 by default): other input dtypes are cast to it.  The device is the
+    input's, which must be the parameters' device (move the module with ``.to(device)``).
+
+    Memory: the module keeps the state buffers of its last calls (``workspaces``, a
+    :class:`~qdrl_torchrl.models.simulator.BufferPool`: at most about one forward and backward's
+    worth at the largest batch used); they are freed with the module or by ``workspaces.clear()``.
 
     Example:
         >>> import torch
-        >>> net = ReuploadingPQC(3, 36, "pqc1", n_features=3, n_actions=3)
+        >>> net = ReuploadingPQC(get_circuit("pqc1", n_layers=36, n_features=3, n_actions=3))
         >>> sum(p.numel() for p in net.parameters())
         444
         >>> net(torch.tensor([0.5, 0.5, 0.0])).shape
         torch.Size([3])
+        >>> ReuploadingPQC(3, 36, "pqc1", n_features=3, n_actions=3).spec == net.spec
+        True
     """
 
     def __init__(
         self,
-        n_qubits: int,
-        n_layers: int,
+        spec: CircuitSpec | int,
+        n_layers: int | None = None,
         encoding: str = "pqc1",
         n_features: int | None = None,
         n_actions: int = 3,
@@ -102,158 +107,145 @@ class ReuploadingPQC(nn.Module):
         method: str = "auto",
     ):
         super().__init__()
-        if encoding not in ENCODINGS:
-            raise ValueError(f"encoding: expected one of {ENCODINGS}; got {encoding!r}")
-        n_qubits = _check_int("n_qubits", n_qubits, 1)
-        n_layers = _check_int("n_layers", n_layers, 1)
-        if n_features is None:
-            n_features = n_qubits
-        n_features = _check_int("n_features", n_features, 1)
-        n_actions = _check_int("n_actions", n_actions, 1)
-        if encoding == "pqc1" and n_qubits != n_features:
-            raise ValueError(
-                f"n_qubits: expected n_qubits == n_features ({n_features}) for PQC-1; got {n_qubits}"
-            )
-        if readout not in READOUTS:
-            raise ValueError(f"readout: expected one of {READOUTS}; got {readout!r}")
-        max_actions = n_qubits if readout == "single" else n_qubits // 2
-        if n_actions > max_actions:
-            raise ValueError(
-                f"n_actions: expected <= {max_actions} for {n_qubits} qubits and readout "
-                f"{readout!r}; got {n_actions}"
-            )
+        if not isinstance(spec, CircuitSpec):
+            if n_layers is None:
+                raise ValueError("n_layers: expected an int >= 1 (or pass a CircuitSpec); got None")
+            spec = spec_from_arguments(spec, n_layers, encoding, n_features, n_actions, readout)
         if backend not in BACKENDS:
             raise ValueError(f"backend: expected one of {BACKENDS}; got {backend!r}")
         if method not in METHODS:
             raise ValueError(f"method: expected one of {METHODS}; got {method!r}")
         if method == "auto":
-            method = "dense" if n_qubits <= DENSE_MAX_QUBITS else "grouped"
-        if method == "dense" and n_qubits > 5:
-            raise ValueError("method: expected 'grouped' for more than 5 qubits; got 'dense'")
+            method = "dense" if spec.n_qubits <= AUTO_DENSE_MAX_QUBITS else "grouped"
+        if method == "dense" and spec.n_qubits > sim.DENSE_MAX_QUBITS:
+            raise ValueError(
+                f"method: expected 'grouped' for more than {sim.DENSE_MAX_QUBITS} qubits; got 'dense'"
+            )
         if backend == "pennylane":
             from qdrl_torchrl.models.pennylane_backend import require_pennylane
 
             require_pennylane()
+        self.spec, self.backend, self.method = spec, backend, method
 
-        self.n_qubits, self.n_layers, self.encoding = n_qubits, n_layers, encoding
-        self.n_features, self.n_actions, self.readout = n_features, n_actions, readout
-        self.backend, self.method = backend, method
-        self.n_enc = 1 if encoding == "pqc1" else 3
-
-        shapes = self.shape(n_qubits, n_layers, encoding, n_actions)
+        shapes = self.shape(spec)
         self.theta = nn.Parameter(torch.empty(shapes["theta"]).uniform_(0.0, math.pi))
-        self.input_scale = nn.Parameter(torch.ones(shapes["input_scale"]))
-        self.output_scale = nn.Parameter(torch.ones(shapes["output_scale"]))
-
-        f = torch.tensor(
-            [[(3 * q + k) % n_features for k in range(3)] for q in range(n_qubits)]
-        )
-        self.register_buffer("feature_index", f, persistent=False)
-        zmat = sim.z_readout_matrix(n_qubits, readout, n_actions)
-        self.register_buffer("readout_matrix", zmat.float(), persistent=False)
-        if method == "dense":
-            plan = sim.DensePlan(n_qubits, n_layers, "rx" if encoding == "pqc1" else "su2")
-            for name, t in plan.named_tensors().items():
-                self.register_buffer("_dense_" + name, t.float(), persistent=False)
+        if spec.trainable_input_scale:
+            self.input_scale = nn.Parameter(torch.ones(shapes["input_scale"]))
         else:
-            self._groups = sim.qubit_groups(n_qubits)
-            self.register_buffer("cz_signs", sim.cz_ring_signs(n_qubits).float(), persistent=False)
+            self.register_buffer("input_scale", torch.ones(shapes["input_scale"]), persistent=False)
+        self.output_scale = nn.Parameter(torch.ones(shapes["output_scale"]))
+        table = torch.tensor(spec.feature_table, dtype=torch.int64)  # (L, Q, n_enc)
+        constant = spec.layer_constant_features()
+        self._features = table[:1] if constant is not None else table  # (1 or L, Q, n_enc)
+        # PQC-1's structure: one rotation per qubit reading feature q of Q == F: no gather
+        self._features_are_identity = bool(
+            constant is not None and spec.n_enc == 1 and spec.n_features == spec.n_qubits
+            and all(row[0] == q for q, row in enumerate(constant))
+        )
+        if method == "dense":
+            self._plan = sim.DensePlan(spec)
+        else:
+            self._plan = None
+            self._groups = sim.qubit_groups(spec.n_qubits)
+            self._entangler = sim.Entangler(*entangler_permutation(spec.entangler, spec.n_qubits))
+            self._readout = readout_matrix(spec.readout, spec.n_qubits)
+        self.workspaces = sim.BufferPool()
+        self._cast = {}  # (dtype, device) -> fixed tensors in that dtype
         self._cache = None
 
     # ----------------------------------------------------------------------------------------
     @staticmethod
-    def shape(n_qubits: int, n_layers: int, encoding: str = "pqc1", n_actions: int = 3) -> dict:
-        """Shapes of the trainable parameters: ``{"theta": (L+1, Q, 3), "input_scale": (L, Q,
-        n_enc), "output_scale": (n_actions,)}``."""
-        if encoding not in ENCODINGS:
-            raise ValueError(f"encoding: expected one of {ENCODINGS}; got {encoding!r}")
-        n_enc = 1 if encoding == "pqc1" else 3
-        return {
-            "theta": (n_layers + 1, n_qubits, 3),
-            "input_scale": (n_layers, n_qubits, n_enc),
-            "output_scale": (n_actions,),
-        }
+    def shape(spec: CircuitSpec | int, n_layers: int | None = None, encoding: str = "pqc1",
+              n_actions: int = 3) -> dict:
+        """Shapes of ``theta``, ``input_scale`` and ``output_scale`` of a spec (or of the keyword
+        convenience's ``(n_qubits, n_layers, encoding, n_actions)``)."""
+        if not isinstance(spec, CircuitSpec):
+            spec = spec_from_arguments(spec, n_layers, encoding, None, n_actions)
+        return spec.shapes()
 
     @staticmethod
-    def n_parameters(n_qubits: int, n_layers: int, encoding: str = "pqc1", n_actions: int = 3) -> int:
-        """``3Q(L+1) + Q n_enc L + n_actions``."""
-        shapes = ReuploadingPQC.shape(n_qubits, n_layers, encoding, n_actions)
-        return sum(math.prod(s) for s in shapes.values())
+    def n_parameters(spec: CircuitSpec | int, n_layers: int | None = None, encoding: str = "pqc1",
+                     n_actions: int = 3) -> int:
+        """Number of trainable scalars of a spec (or of the keyword convenience's arguments)."""
+        if not isinstance(spec, CircuitSpec):
+            spec = spec_from_arguments(spec, n_layers, encoding, None, n_actions)
+        return spec.n_parameters()
+
+    n_qubits = property(lambda self: self.spec.n_qubits, doc="``Q``.")
+    n_layers = property(lambda self: self.spec.n_layers, doc="``L``.")
+    n_features = property(lambda self: self.spec.n_features, doc="Observation length.")
+    n_actions = property(lambda self: self.spec.n_actions, doc="Number of Q-values.")
 
     def extra_repr(self) -> str:
-        return (
-            f"n_qubits={self.n_qubits}, n_layers={self.n_layers}, encoding={self.encoding!r}, "
-            f"n_features={self.n_features}, n_actions={self.n_actions}, readout={self.readout!r}, "
-            f"backend={self.backend!r}, method={self.method!r}"
-        )
+        s = self.spec
+        return (f"circuit={s.name!r}, n_qubits={s.n_qubits}, n_layers={s.n_layers}, "
+                f"n_features={s.n_features}, n_actions={s.n_actions}, backend={self.backend!r}, "
+                f"method={self.method!r}")
 
     def __getstate__(self):
         state = self.__dict__.copy()
-        state["_cache"] = None  # never copy/pickle derived matrices
+        state["_cache"] = None  # never copy/pickle derived matrices or buffers
+        state["_cast"] = {}
+        state["workspaces"] = sim.BufferPool()
         return state
 
     # ----------------------------------------------------------------------------------------
-    def _dense(self, name: str) -> torch.Tensor:
-        t = getattr(self, "_dense_" + name)
-        return torch.view_as_complex(t) if name in sim.DensePlan.COMPLEX else t
+    def _fixed(self) -> dict:
+        """The spec's fixed tensors in the parameters' dtype and device (cast once, from float64)."""
+        key = (self.theta.dtype, self.theta.device)
+        t = self._cast.get(key)
+        if t is None:
+            dtype, device = key
+            if self._plan is not None:
+                t = self._plan.cast(dtype, device)
+            else:
+                t = {"readout": self._readout.to(device=device, dtype=dtype),
+                     "entangler": self._entangler.cast(dtype, device)}
+            t["features"] = self._features.to(device)
+            self._cast[key] = t
+        return t
 
-    def _dense_fixed(self) -> tuple[torch.Tensor, ...]:
-        """The plan's matrices in the order :func:`~simulator.dense_fixed_matrices` takes them."""
-        return tuple(self._dense(n) for n in ("upar_monomials", "hadamard", "hadamard_cz", "cz"))
+    def _layer_theta(self) -> tuple[torch.Tensor | None, torch.Tensor]:
+        """``(theta_0 or None, theta of layers 1..L)``."""
+        if self.spec.initial_block:
+            return self.theta[0], self.theta[1:]
+        return None, self.theta
 
     def encoding_angles(self, x: torch.Tensor) -> torch.Tensor:
-        """Encoding angles ``atan(lambda s)``: ``(L, Q, n_enc, B)`` for observations ``x (B, F)``."""
-        xt = x.t()  # (F, B)
-        if self.encoding == "pqc1":
-            feats = xt.unsqueeze(1)  # (Q, 1, B)
-        else:
-            feats = xt[self.feature_index]  # (Q, 3, B)
-        return torch.atan(self.input_scale.unsqueeze(-1) * feats.unsqueeze(0))
-
-    def param_quaternions(self) -> torch.Tensor:
-        """``U_par(theta_l)`` of every qubit as quaternions, ``(L+1, Q, 4)``."""
-        return sim.param_quaternions(self.theta)
-
-    def encoding_quaternions(self, phi: torch.Tensor, dim: int) -> torch.Tensor:
-        """Per-qubit encoding unitaries from angles ``(L, Q, n_enc, B)`` as quaternions stacked
-        on ``dim``."""
-        if self.encoding == "pqc1":
-            return sim.quat_rx(phi[:, :, 0], dim)
-        a, b, c = phi.unbind(2)
-        return sim.quat_mul(sim.quat_rx(c, dim), sim.quat_mul(sim.quat_ry(b, dim), sim.quat_rx(a, dim), dim), dim)
+        """Encoding angles ``act(lambda s)``: ``(L, B, Q, n_enc)`` for observations ``x (B, F)``."""
+        feats = x[:, self._fixed()["features"]].transpose(0, 1)  # (1 or L, B, Q, n_enc)
+        x = self.input_scale.unsqueeze(1) * feats
+        return torch.atan(x) if self.spec.activation == "atan" else x
 
     def expectations(self, x: torch.Tensor) -> torch.Tensor:
         """Readout expectation values ``(B, n_actions)`` for observations ``x (B, n_features)``
         (already in the parameters' dtype and device)."""
         if self.method == "dense":
-            return self._dense_probabilities(x) @ self.readout_matrix
-        return self._grouped_expectations(self.encoding_angles(x))
+            return self._dense_probabilities(x) @ self._fixed()["readout"]
+        return self._grouped_expectations(x)
 
     def _dense_features(self, x: torch.Tensor) -> torch.Tensor:
-        """The feature each encoding rotation reads, ``(n_enc, B, Q)`` (dense method's layout)."""
-        if self.encoding == "pqc1":
-            return x.unsqueeze(0)
-        return x[:, self.feature_index].permute(2, 0, 1).contiguous()
+        """The feature each encoding rotation reads, ``(1 or L, n_enc, B, Q)`` (dense layout)."""
+        if self._features_are_identity:
+            return x.view(1, 1, *x.shape)
+        return x[:, self._fixed()["features"]].permute(1, 3, 0, 2).contiguous()
 
     def _dense_probabilities(self, x: torch.Tensor) -> torch.Tensor:
         """Basis-state probabilities ``(B, 2^Q)`` of the final states (dense method)."""
-        t = self._dense
+        t = self._fixed()
         feats = self._dense_features(x)
         needs_grad = (self.theta.requires_grad, self.input_scale.requires_grad, feats.requires_grad)
         if torch.is_grad_enabled() and any(needs_grad):
-            fixed = self._dense_fixed()[:3]
-            maps = (t("cz"), t("phase_map"), t("phase_odd"), t("phase_grad_map"))
-            return sim.DenseChain.apply(
-                self.theta, self.input_scale, feats, t("between"), *fixed, t("theta_forms"), *maps
-            )
-        start, k = self._acting_matrices()
-        phi = sim.dense_angles(self.input_scale, feats)[0]
-        phases = sim.dense_phases(phi, t("phase_map"), t("phase_odd"))
-        run = sim.dense_tree if x.shape[0] <= 4 else sim.dense_run
-        psi = run(start, t("between"), k, phases)
+            return sim.DenseChain.apply(self.theta, self.input_scale, feats, t, self._plan,
+                                        self.spec.activation, self.workspaces)
+        start, k = self._acting_matrices(t)
+        phi = sim.dense.dense_angles(self.input_scale, feats, self.spec.activation)[0]
+        phases = sim.dense.dense_phases(phi, t["phase_map"], t["phase_odd"])
+        run = sim.dense.dense_tree if x.shape[0] <= 4 else sim.dense.dense_run
+        psi = run(start, t["between"], k, phases)
         return psi.real.square() + psi.imag.square()
 
-    def _acting_matrices(self):
+    def _acting_matrices(self, t: dict):
         """theta-dependent matrices of the dense method for gradient-free calls, cached.
 
         The cache is keyed on the *values* of ``theta`` (a stored copy is compared, a few
@@ -266,40 +258,48 @@ class ReuploadingPQC(nn.Module):
         cache = self._cache
         if cache is not None and cache[0] == key and torch.equal(cache[1], theta):
             return cache[2]
-        mats = sim.dense_fixed_matrices(theta, *self._dense_fixed())
+        plan = self._plan
+        mats = sim.dense.dense_fixed_matrices(theta, t["monomials"], t["left"], t["ent"], t["post"],
+                                              plan.variational_axes, plan.initial_block)
         self._cache = (key, theta.detach().clone(), mats)
         return mats
 
-    def _grouped_expectations(self, phi: torch.Tensor) -> torch.Tensor:
-        enc = self.encoding_quaternions(phi, -1)  # (L, Q, B, 4)
-        enc = enc.permute(0, 2, 1, 3)  # (L, B, Q, 4)
-        upar = self.param_quaternions()  # (L+1, Q, 4)
-        gates = sim.quat_mul(upar[1:].unsqueeze(1), enc)  # (L, B, Q, 4)
-        psi = sim.grouped_state(upar[0], gates, self.cz_signs, self._groups)
+    def _grouped_expectations(self, x: torch.Tensor) -> torch.Tensor:
+        t = self._fixed()
+        phi = self.encoding_angles(x)  # (L, B, Q, n_enc)
+        axes = self.spec.encoding_axes
+        if len(set(axes)) == 1:
+            enc = sim.axes_quaternions(phi, axes[0])  # (L, B, Q, 4)
+        else:
+            enc = torch.stack([sim.axes_quaternions(phi[:, :, q], a) for q, a in enumerate(axes)], 2)
+        theta0, theta = self._layer_theta()
+        var = self.spec.variational_axes
+        gates = sim.quat_mul(sim.axes_quaternions(theta, var).unsqueeze(1), enc)  # (L, B, Q, 4)
+        init = None if theta0 is None else sim.axes_quaternions(theta0, var)
+        psi = sim.grouped_state(init, gates, t["entangler"], self._groups, self.workspaces)
         probs = psi.real.square() + psi.imag.square()
-        return probs @ self.readout_matrix
+        return probs @ t["readout"]
 
     # ----------------------------------------------------------------------------------------
     def forward(self, observation: torch.Tensor) -> torch.Tensor:
         """Q-values ``[..., n_actions]`` of observations ``[..., n_features]``."""
         obs = torch.as_tensor(observation)
-        if obs.ndim == 0 or obs.shape[-1] != self.n_features:
-            raise ValueError(
-                f"observation: expected shape [..., {self.n_features}]; got {tuple(obs.shape)}"
-            )
+        n_features, n_actions = self.spec.n_features, self.spec.n_actions
+        if obs.ndim == 0 or obs.shape[-1] != n_features:
+            raise ValueError(f"observation: expected shape [..., {n_features}]; got {tuple(obs.shape)}")
         dtype, device = self.theta.dtype, self.theta.device
         if obs.device != device:
             raise ValueError(
                 f"observation: expected device {device} (the module's; use .to(device)); got {obs.device}"
             )
         lead = obs.shape[:-1]
-        x = obs.reshape(-1, self.n_features).to(dtype)
+        x = obs.reshape(-1, n_features).to(dtype)
         if x.shape[0] == 0:
-            return x.new_zeros(*lead, self.n_actions) * self.output_scale
+            return x.new_zeros(*lead, n_actions) * self.output_scale
         if self.backend == "pennylane":
             from qdrl_torchrl.models.pennylane_backend import pennylane_expectations
 
             ev = pennylane_expectations(self, x)
         else:
             ev = self.expectations(x)
-        return (ev * self.output_scale).reshape(*lead, self.n_actions)
+        return (ev * self.output_scale).reshape(*lead, n_actions)
