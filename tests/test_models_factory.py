@@ -52,7 +52,7 @@ def test_dynamic_world_parameter_counts():
 def test_appendix_baselines():
     cartpole, n = make_qnet("pqc1", 4, 2, layers=5, readout="pairs")
     assert n == 3 * 4 * 6 + 4 * 5 + 2
-    assert cartpole.module.readout == "pairs"
+    assert cartpole.module.spec.readout == ((0, 1), (2, 3))
     frozen, _ = make_qnet("pqc1", 4, 4, layers=15)
     q = frozen(TensorDict({"observation": torch.tensor([[0.0, 3.14159, 0.0, 3.14159]])}, [1]))
     assert q["action_value"].shape == (1, 4)
@@ -62,7 +62,7 @@ def test_appendix_baselines():
 def test_pqc3_feature_mapping_of_the_dynamic_world():
     pqc = make_qnet("pqc3", 12, 3, layers=1)[0].module
     expected = [[(3 * (q % 4) + k) for k in range(3)] for q in range(12)]
-    assert pqc.feature_index.tolist() == expected
+    assert all(layer == tuple(map(tuple, expected)) for layer in pqc.spec.feature_table)
 
 
 @pytest.mark.parametrize(
@@ -78,7 +78,9 @@ def test_pqc3_feature_mapping_of_the_dynamic_world():
         (("nn", 3, 3), dict(units=[8, 8, 8]), "units: expected a list of 2 positive ints"),
         (("nn", 3, 3), dict(units=[8, 0]), "units: expected a list of 2 positive ints"),
         (("nn", 3, 3), dict(units=8), "units: expected a list of 2 positive ints"),
-        (("pqc1", 3, 3), dict(layers=2, n_qubits=4), "n_qubits: expected n_qubits == n_features"),
+        (("pqc", 3, 3), dict(layers=2), "circuit: expected a circuit name"),
+        (("pqc", 3, 3), dict(layers=2, circuit="pqc9"), "circuit: expected one of"),
+        (("pqc", 3, 3), dict(layers=2, circuit={"name": "x", "encoding": "w"}), "encoding_axes"),
         (("pqc1", 3, 3), dict(layers=2, backend="tfq"), "backend: expected one of"),
         (("pqc1", 3, 3), dict(layers=2, readout="triples"), "readout: expected one of"),
         (("pqc1", 3, 4), dict(layers=2), "n_actions: expected <= 3"),

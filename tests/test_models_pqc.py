@@ -189,7 +189,6 @@ def test_parameters_names_shapes_and_initialisation():
     "kwargs,match",
     [
         (dict(n_qubits=3, n_layers=2, encoding="pqc2", n_features=3, n_actions=3), "encoding: expected"),
-        (dict(n_qubits=4, n_layers=2, encoding="pqc1", n_features=3, n_actions=3), "n_qubits: expected n_qubits == n_features"),
         (dict(n_qubits=3, n_layers=0, encoding="pqc1", n_features=3, n_actions=3), "n_layers: expected"),
         (dict(n_qubits=3, n_layers=2, encoding="pqc1", n_features=3, n_actions=4), "n_actions: expected <= 3"),
         (dict(n_qubits=3, n_layers=2, encoding="pqc1", n_features=3, n_actions=2, readout="pairs"), "n_actions: expected <= 1"),
@@ -280,13 +279,13 @@ def test_gradients_flow_through_swapped_parameters():
 def test_grouped_sub_batches_and_workspace_reuse(monkeypatch):
     """The grouped method splits a CPU batch into cache-sized chunks; results must not depend
     on the split, and repeated calls (pooled buffers) must agree."""
-    from qdrl_torchrl.models import simulator as sim
+    from qdrl_torchrl.models.simulator import grouped
 
     net = _randomise(ReuploadingPQC(6, 3, "pqc3", 6, 3), 8).double()
     x = _states(11, 6, 4)
     w = torch.linspace(-1, 1, 33, dtype=torch.float64).view(11, 3)
     q_one, g_one = _fast(net, x, w)
-    monkeypatch.setattr(sim, "CACHE_CHUNK_BYTES", 64 * 8 * 4)  # 4 states per chunk
+    monkeypatch.setattr(grouped, "CACHE_CHUNK_BYTES", 64 * 8 * 4)  # 4 states per chunk
     for _ in range(2):
         q, g = _fast(net, x, w)
         torch.testing.assert_close(q, q_one, atol=1e-13, rtol=1e-12)
@@ -294,7 +293,9 @@ def test_grouped_sub_batches_and_workspace_reuse(monkeypatch):
             torch.testing.assert_close(a, b, atol=1e-12, rtol=1e-11)
     with torch.no_grad():
         torch.testing.assert_close(net(x), q_one, atol=1e-13, rtol=1e-12)
-    sim.clear_workspaces()
+    assert len(net.workspaces) > 0
+    net.workspaces.clear()
+    assert len(net.workspaces) == 0
 
 
 @pytest.mark.parametrize("encoding", ["pqc1", "pqc3"])
@@ -363,13 +364,15 @@ def test_one_qubit_circuit():
             torch.testing.assert_close(a, b, atol=1e-12, rtol=1e-10)
 
 
-def test_dense_buffer_pool_stays_bounded():
-    """Training with many batch sizes must not keep a pooled buffer set for each of them."""
-    from qdrl_torchrl.models import simulator as sim
-
+def test_buffer_pool_is_bounded_and_belongs_to_the_module():
+    """Training with many batch sizes must not keep a pooled buffer set for each of them; the
+    pool is the module's own (a copy gets an empty one, a second module does not share it)."""
     net = ReuploadingPQC(3, 2, "pqc1", 3, 3)
-    for batch in range(1, 3 * sim._DENSE_POOL_SHAPES):
+    pool = net.workspaces
+    for batch in range(1, 3 * pool.max_shapes):
         net(torch.randn(batch, 3)).sum().backward()
-    shapes = [k for k in sim._WORKSPACES if k[-1] == "steps"]
-    assert 0 < len(shapes) <= sim._DENSE_POOL_SHAPES
-    assert all(len(sim._WORKSPACES[k]) <= sim._DENSE_POOL for k in shapes)
+    assert 0 < len(pool.shapes()) <= pool.max_shapes
+    assert 0 < len(pool) <= pool.max_shapes * pool.per_shape
+    other = ReuploadingPQC(3, 2, "pqc1", 3, 3)
+    assert other.workspaces is not pool and len(other.workspaces) == 0
+    assert len(copy.deepcopy(net).workspaces) == 0

@@ -47,6 +47,7 @@ __all__ = [
     "feature_table",
     "readout_qubits",
     "released_feature_table",
+    "check_readout_fits",
     "circuit_from_config",
     "circuit_names",
     "get_circuit",
@@ -280,6 +281,19 @@ def readout_qubits(preset: str, n_actions: int) -> tuple[tuple[int, ...], ...]:
     raise ValueError(f"readout: expected one of {READOUT_PRESETS} or a list of qubit lists; got {preset!r}")
 
 
+def check_readout_fits(readout, n_qubits: int, preset: str | None = None) -> None:
+    """Refuse a readout that measures a qubit the circuit does not have."""
+    if all(0 <= q < n_qubits for r in readout for q in r):
+        return
+    if preset is not None:
+        per_action = max(len(r) for r in readout)
+        raise ValueError(
+            f"n_actions: expected <= {n_qubits // per_action} for {n_qubits} qubits and readout "
+            f"{preset!r}; got {len(readout)}"
+        )
+    raise ValueError(f"readout: expected qubits in [0, {n_qubits}); got {[list(r) for r in readout]}")
+
+
 def _released_slot_permutation(n_qubits: int, n_layers: int, n_enc: int) -> list[int]:
     """``r(r(j))`` for every encoding slot ``j`` (see :func:`released_feature_table`)."""
     symbols = [f"in_train_{q}_{l}_{k}" for l in range(1, n_layers + 1)
@@ -373,15 +387,12 @@ def circuit_from_config(
     if isinstance(entangler, str):
         entangler = entangler_gates(entangler, n_qubits, fields.get("entangler_gate", "cz"))
     readout = fields.get("readout", "single")
-    if isinstance(readout, str):
+    preset = readout if isinstance(readout, str) else None
+    if preset is not None:
         readout = readout_qubits(readout, n_actions)
     elif len(readout) != n_actions:
         raise ValueError(f"readout: expected {n_actions} qubit lists (one per action); got {len(readout)}")
-    if len(readout) and max(max(r) for r in readout) >= n_qubits:
-        raise ValueError(
-            f"n_actions: expected a readout that fits {n_qubits} qubits; got {n_actions} actions "
-            f"with readout {[list(r) for r in readout]}"
-        )
+    check_readout_fits(readout, n_qubits, preset)
     return CircuitSpec(
         n_qubits=n_qubits, n_layers=n_layers, n_features=n_features, encoding_axes=enc,
         feature_table=features, variational_axes=fields.get("variational", "xyz"),

@@ -10,7 +10,13 @@ import torch
 from torch import nn
 
 from qdrl_torchrl.models import simulator as sim
-from qdrl_torchrl.models.circuits import CircuitSpec, get_circuit, readout_qubits
+from qdrl_torchrl.models.circuits import (
+    CircuitSpec,
+    check_readout_fits,
+    circuit_names,
+    get_circuit,
+    readout_qubits,
+)
 from qdrl_torchrl.models.simulator.common import entangler_permutation, readout_matrix
 
 __all__ = ["ReuploadingPQC", "BACKENDS", "METHODS", "spec_from_arguments"]
@@ -26,14 +32,12 @@ def spec_from_arguments(
 ) -> CircuitSpec:
     """The spec of the keyword constructor: registered circuit ``circuit`` sized ``(n_qubits,
     n_layers, n_features)``, with the readout preset ``readout`` (``single`` or ``pairs``)."""
+    if circuit not in circuit_names():
+        raise ValueError(f"encoding: expected a registered circuit name from {circuit_names()}; got {circuit!r}")
+    ro = readout_qubits(readout, n_actions)
+    check_readout_fits(ro, n_qubits, readout)
     spec = get_circuit(circuit, n_qubits=n_qubits, n_layers=n_layers,
                        n_features=n_qubits if n_features is None else n_features, n_actions=n_actions)
-    ro = readout_qubits(readout, n_actions)
-    if max(max(r) for r in ro) >= spec.n_qubits:
-        limit = spec.n_qubits if readout == "single" else spec.n_qubits // 2
-        raise ValueError(
-            f"n_actions: expected <= {limit} for {spec.n_qubits} qubits and readout {readout!r}; got {n_actions}"
-        )
     return spec if ro == spec.readout else dataclasses.replace(spec, readout=ro)
 
 
@@ -65,7 +69,8 @@ class ReuploadingPQC(nn.Module):
 
     Args:
         spec: a :class:`CircuitSpec`; or, the keyword convenience, ``n_qubits`` followed by
-            ``n_layers``, ``encoding`` (a registered circuit name, ``"pqc1"`` by default),
+            (or keyword ``n_qubits``) ``n_layers``, ``encoding`` (a registered circuit name,
+            ``"pqc1"`` by default),
             ``n_features`` (default ``n_qubits``), ``n_actions`` and ``readout`` (``"single"``
             or ``"pairs"``: see :func:`spec_from_arguments`).
         backend: ``"fast"`` (this package's simulator) or ``"pennylane"`` (``default.qubit``,
@@ -96,17 +101,22 @@ class ReuploadingPQC(nn.Module):
 
     def __init__(
         self,
-        spec: CircuitSpec | int,
+        spec: CircuitSpec | int | None = None,
         n_layers: int | None = None,
         encoding: str = "pqc1",
         n_features: int | None = None,
         n_actions: int = 3,
         *,
+        n_qubits: int | None = None,
         readout: str = "single",
         backend: str = "fast",
         method: str = "auto",
     ):
         super().__init__()
+        if spec is None:
+            spec = n_qubits
+        elif n_qubits is not None:
+            raise ValueError(f"n_qubits: expected None when the first argument is given; got {n_qubits!r}")
         if not isinstance(spec, CircuitSpec):
             if n_layers is None:
                 raise ValueError("n_layers: expected an int >= 1 (or pass a CircuitSpec); got None")
