@@ -1,37 +1,54 @@
-"""Speed of the PQC Q-functions: this package's fast simulator against PennyLane default.qubit.
+"""Speed of the PQC Q-functions: this package's fast simulator against PennyLane default.qubit,
+and against another revision of this package.
 
 One double-DQN update evaluates 3 batches of 64 states and backpropagates, so the figure of merit
 is forward + backward of 192 states (float32, one thread by default); acting is one state under
 ``torch.no_grad``.  Every case runs in its own subprocess so that its peak memory is its own.
 
-    python benchmarks/circuit.py                 # all cases, PennyLane too when installed
-    python benchmarks/circuit.py --no-pennylane  # fast backend only
-    python benchmarks/circuit.py --device cuda   # on a GPU (peak = torch.cuda.max_memory_allocated)
+    python benchmarks/circuit.py                  # all cases, PennyLane too when installed
+    python benchmarks/circuit.py --no-pennylane   # fast backend only
+    python benchmarks/circuit.py --baseline main  # also git revision main's code, interleaved
+    python benchmarks/circuit.py --device cuda    # on a GPU (peak = torch.cuda.max_memory_allocated)
 
 Prints a markdown table (medians over ``--repeats`` runs after warm-up).  PennyLane's 12-qubit
-figures are measured on ``--pl-states-12`` states (default 16) and scaled linearly to 192.
+figures are measured on ``--pl-states-12`` states (default 16) and scaled linearly to 192.  With
+``--baseline REV`` the paper's circuits are also timed with that revision's package (extracted
+with ``git archive``), in ``--rounds`` alternating subprocess pairs; the table gives the median
+and range of the per-round medians of both.
 """
 
 from __future__ import annotations
 
 import argparse
+import io
 import json
 import os
 import resource
 import statistics
 import subprocess
 import sys
+import tarfile
+import tempfile
 import time
+from pathlib import Path
 
 CASES = {
-    # name: (n_qubits, n_layers, encoding)
+    # name: (n_qubits, n_layers, circuit)
     "3q-pqc1-L36": (3, 36, "pqc1"),
     "3q-pqc3-L24": (3, 24, "pqc3"),
+    "3q-hea-L20": (3, 20, "hea"),
+    "3q-alltoall-L20": (3, 20, "alltoall"),
     "12q-pqc1-L24": (12, 24, "pqc1"),
     "12q-pqc3-L16": (12, 16, "pqc3"),
+    "12q-hea-L16": (12, 16, "hea"),
+    "12q-alltoall-L16": (12, 16, "alltoall"),
 }
-TARGET_MS = {"3q-pqc1-L36": 3.0, "3q-pqc3-L24": 3.0, "12q-pqc1-L24": 500.0, "12q-pqc3-L16": 500.0}
+TARGET_MS = {"3q-pqc1-L36": 3.0, "3q-pqc3-L24": 3.0, "3q-hea-L20": 5.0, "3q-alltoall-L20": 5.0,
+             "12q-pqc1-L24": 500.0, "12q-pqc3-L16": 500.0, "12q-hea-L16": 600.0,
+             "12q-alltoall-L16": 600.0}
+BASELINE_CIRCUITS = ("pqc1", "pqc3")  # what older revisions can build
 BATCH = 192
+ROOT = Path(__file__).resolve().parent.parent
 
 
 def _median_ms(fn, repeats: int, warmup: int, sync=lambda: None) -> tuple[float, float]:
@@ -54,9 +71,9 @@ def run_case(name: str, backend: str, device: str, repeats: int, threads: int, n
     torch.set_num_threads(threads)
     from qdrl_torchrl.models import ReuploadingPQC
 
-    n_q, n_l, enc = CASES[name]
+    n_q, n_l, circuit = CASES[name]
     torch.manual_seed(0)
-    net = ReuploadingPQC(n_q, n_l, enc, n_q, 3, backend=backend).to(device)
+    net = ReuploadingPQC(n_q, n_l, circuit, n_q, 3, backend=backend).to(device)
     x = (torch.rand(n_states, n_q) * 4 - 2).to(device)
     cuda = device.startswith("cuda")
     sync = torch.cuda.synchronize if cuda else (lambda: None)
@@ -86,10 +103,11 @@ def run_case(name: str, backend: str, device: str, repeats: int, threads: int, n
     return out
 
 
-def _spawn(args: list[str]) -> dict:
+def _spawn(args: list[str], pythonpath: str | None = None) -> dict:
+    env = {**os.environ, "OMP_NUM_THREADS": os.environ.get("OMP_NUM_THREADS", "1")}
+    env["PYTHONPATH"] = os.pathsep.join(p for p in (pythonpath or str(ROOT), env.get("PYTHONPATH")) if p)
     res = subprocess.run(
-        [sys.executable, __file__, *args], capture_output=True, text=True, check=False,
-        env={**os.environ, "OMP_NUM_THREADS": os.environ.get("OMP_NUM_THREADS", "1")},
+        [sys.executable, __file__, *args], capture_output=True, text=True, check=False, env=env,
     )
     if res.returncode != 0:
         raise RuntimeError(f"case {args} failed:\n{res.stderr[-2000:]}")
@@ -104,6 +122,8 @@ def main(argv=None) -> None:
     p.add_argument("--cases", nargs="*", default=list(CASES))
     p.add_argument("--no-pennylane", action="store_true")
     p.add_argument("--pl-states-12", type=int, default=16)
+    p.add_argument("--baseline", help="a git revision to time side by side (e.g. main)")
+    p.add_argument("--rounds", type=int, default=5, help="alternating rounds with --baseline")
     p.add_argument("--case", help=argparse.SUPPRESS)
     p.add_argument("--backend", default="fast", help=argparse.SUPPRESS)
     p.add_argument("--states", type=int, default=BATCH, help=argparse.SUPPRESS)
@@ -127,11 +147,18 @@ def main(argv=None) -> None:
 
     print(f"# torch {torch.__version__}, {platform.processor() or platform.machine()}, "
           f"device {a.device}, threads {a.threads}, float32, batch {BATCH}\n")
-    rows = []
+    baseline_dir = _extract(a.baseline) if a.baseline else None
+    rows, side_by_side = [], []
     for name in a.cases:
         common = ["--case", name, "--device", a.device, "--threads", str(a.threads)]
         if a.repeats:
             common += ["--repeats", str(a.repeats)]
+        if baseline_dir and CASES[name][2] in BASELINE_CIRCUITS:
+            runs = {"baseline": [], "this": []}
+            for _ in range(a.rounds):
+                runs["baseline"].append(_spawn(common, baseline_dir.name)["fwd_bwd_ms"])
+                runs["this"].append(_spawn(common)["fwd_bwd_ms"])
+            side_by_side.append((name, runs))
         fast = _spawn(common)
         pl = None
         if have_pl and a.device == "cpu":
@@ -152,6 +179,25 @@ def main(argv=None) -> None:
         mem = f"{fast['peak_mb']:,.0f} (baseline {fast['baseline_mb']:,.0f})"
         fb = f"{fast['fwd_bwd_ms']:,.2f} ({fast['fwd_bwd_min_ms']:,.2f})"
         print(f"| {name} | {fb} | {TARGET_MS[name]:,.0f} | {act} | {pl_ms} | {ratio} | {pl_act} | {mem} |")
+    if side_by_side:
+        print(f"\n| case | {a.baseline} fwd+bwd 192, ms: median (range) | this tree: median (range) | ratio |")
+        print("|---|---|---|---|")
+        for name, runs in side_by_side:
+            med = {k: statistics.median(v) for k, v in runs.items()}
+            cells = [f"{med[k]:,.2f} ({min(v):,.2f}-{max(v):,.2f})" for k, v in runs.items()]
+            print(f"| {name} | {cells[0]} | {cells[1]} | {med['this'] / med['baseline']:.2f} |")
+
+
+def _extract(revision: str) -> tempfile.TemporaryDirectory:
+    """The package as it is at ``revision``, in a temporary directory (removed at exit)."""
+    tmp = tempfile.TemporaryDirectory(prefix="qdrl-baseline-")
+    archive = subprocess.run(["git", "-C", str(ROOT), "archive", revision, "qdrl_torchrl"],
+                             capture_output=True, check=False)
+    if archive.returncode != 0:
+        sys.exit(f"error: --baseline {revision!r}: expected a git revision; got {archive.stderr.decode().strip()}")
+    with tarfile.open(fileobj=io.BytesIO(archive.stdout)) as tar:
+        tar.extractall(tmp.name, filter="data")
+    return tmp
 
 
 if __name__ == "__main__":

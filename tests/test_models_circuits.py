@@ -312,3 +312,13 @@ def test_spec_checks(change, match):
 def test_config_checks(fields, match):
     with pytest.raises(ValueError, match=match):
         circuit_from_config(fields, n_layers=2, n_features=3, n_actions=3)
+
+
+def test_every_preset_has_its_config_file_with_the_same_fields():
+    from pathlib import Path
+
+    from omegaconf import OmegaConf
+
+    conf = Path(__file__).resolve().parent.parent / "conf" / "circuit"
+    for name, fields in PRESET_FIELDS.items():
+        assert OmegaConf.to_container(OmegaConf.load(conf / f"{name}.yaml")) == fields, name
