@@ -22,7 +22,7 @@ __all__ = [
     "quat_to_su2",
     "readout_matrix",
     "rotation_monomials",
-    "rotated_axes",
+    "block_angle_gradients",
 ]
 
 AXIS_INDEX = {"x": 1, "y": 2, "z": 3}
@@ -107,28 +107,59 @@ def rotation_monomials(axes: str) -> torch.Tensor:
     return torch.stack(rows)
 
 
-def rotated_axes(theta: torch.Tensor, axes: str) -> torch.Tensor:
-    """``(..., m, 3)``: the axis of rotation ``k`` carried to the end of the block, ``R_{m-1} ...
-    R_{k+1} e_{axes[k]}`` (rotation matrices of the later gates), for angles ``theta (..., m)``.
+def _scale(c, v):
+    """``c * v`` where ``v`` may be an exact integer (0, +-1 cost no multiplication)."""
+    if isinstance(v, int):
+        return 0 if v == 0 else c if v == 1 else -c if v == -1 else c * v
+    return c * v
 
-    So ``d/dt_k`` of the block is ``(-i/2) (n_k . sigma)`` times the block: the gradient of angle
-    ``k`` is ``n_k . h`` with ``h`` the gradients of Pauli generators at the block's end."""
+
+def _add(a, b):
+    if isinstance(a, int) and a == 0:
+        return b
+    if isinstance(b, int) and b == 0:
+        return a
+    return a + b
+
+
+def _sub(a, b):
+    if isinstance(b, int) and b == 0:
+        return a
+    if isinstance(a, int) and a == 0:
+        return -b
+    return a - b
+
+
+def block_angle_gradients(theta: torch.Tensor, axes: str, hs: torch.Tensor) -> torch.Tensor:
+    """Gradients ``(..., m)`` of the angles ``theta (..., m)`` of a rotation block
+    ``R_{axes[m-1]} ... R_{axes[0]}`` from ``hs (..., 3)``, the gradients of the Pauli generators
+    ``(-i/2) sigma`` inserted at the block's end.
+
+    ``d/dt_k`` of the block is ``(-i/2) (n_k . sigma)`` times it, with ``n_k = R_{m-1} ... R_{k+1}
+    e_{axes[k]}`` the axis carried to the end by the later gates' rotation matrices, so the
+    gradient is ``n_k . hs``.  The vectors are built symbolically (exact zeros and ones cost
+    nothing), so ``xyz`` takes about ten operations."""
     c, s = torch.cos(theta), torch.sin(theta)
+    cs = [(c[..., j], s[..., j]) for j in range(len(axes))]
+    h = hs.unbind(-1)
     out = []
     for k, a in enumerate(axes):
-        v = [torch.zeros_like(theta[..., 0]) for _ in range(3)]
-        v[AXIS_INDEX[a] - 1] = torch.ones_like(theta[..., 0])
+        v = [0, 0, 0]
+        v[AXIS_INDEX[a] - 1] = 1
         for j in range(k + 1, len(axes)):
-            cj, sj = c[..., j], s[..., j]
+            cj, sj = cs[j]
             vx, vy, vz = v
             if axes[j] == "x":
-                v = [vx, cj * vy - sj * vz, sj * vy + cj * vz]
+                v = [vx, _sub(_scale(cj, vy), _scale(sj, vz)), _add(_scale(sj, vy), _scale(cj, vz))]
             elif axes[j] == "y":
-                v = [cj * vx + sj * vz, vy, cj * vz - sj * vx]
+                v = [_add(_scale(cj, vx), _scale(sj, vz)), vy, _sub(_scale(cj, vz), _scale(sj, vx))]
             else:
-                v = [cj * vx - sj * vy, sj * vx + cj * vy, vz]
-        out.append(torch.stack(v, -1))
-    return torch.stack(out, -2)
+                v = [_sub(_scale(cj, vx), _scale(sj, vy)), _add(_scale(sj, vx), _scale(cj, vy)), vz]
+        g = 0
+        for vc, hc in zip(v, h):
+            g = _add(g, _scale(hc, vc))
+        out.append(g if not isinstance(g, int) else torch.zeros_like(h[0]))
+    return torch.stack(out, -1)
 
 
 # --------------------------------------------------------------------------------------------

@@ -29,12 +29,12 @@ from qdrl_torchrl.models.simulator.common import (
     PAULI_MINUS_I,
     BufferPool,
     basis_change,
+    block_angle_gradients,
     bit,
     embed,
     entangler_permutation,
     kron_batched,
     readout_matrix,
-    rotated_axes,
     rotation_monomials,
 )
 
@@ -280,8 +280,7 @@ class DenseChain(torch.autograd.Function):
             cross = torch.bmm(states[first::n_enc].transpose(1, 2), h_all[first::n_enc])
             hs = torch.bmm(cross.view(rows, 1, n * n), t["theta_forms"]).real  # (rows, 1, 3Q)
             hs = hs.view(rows, 3, -1).transpose(1, 2)  # (rows, Q, 3)
-            axes = rotated_axes(theta, plan.variational_axes)  # (rows, Q, m, 3)
-            g_theta = (axes * hs.unsqueeze(-2)).sum(-1)
+            g_theta = block_angle_gradients(theta, plan.variational_axes, hs)
         if ctx.needs_input_grad[1] or ctx.needs_input_grad[2]:
             # h psi just after diagonal i equals (h psi) just before it: h_l[i] * states_l[i]
             w = torch.mul(h_all[:-1], states[:-1], out=phases)
