@@ -190,3 +190,23 @@ def test_double_dqn_loss_with_target_network(arch):
     with torch.no_grad():
         online_q = loss_fn.value_network(td.clone())["action_value"]
     torch.testing.assert_close(target_q, online_q)
+
+
+def test_circuits_by_name_fields_or_spec_and_their_labels():
+    from qdrl_torchrl.models import get_circuit, model_label
+
+    by_alias, n_alias = make_qnet("pqc3", 3, 3, layers=4)
+    by_name, n_name = make_qnet("pqc", 3, 3, circuit="pqc3", layers=4)
+    spec = get_circuit("pqc3", n_layers=4, n_features=3, n_actions=3)
+    by_spec, n_spec = make_qnet("pqc", 3, 3, circuit=spec)
+    assert by_alias.module.spec == by_name.module.spec == by_spec.module.spec == spec
+    assert n_alias == n_name == n_spec == spec.n_parameters()
+    fields = {"name": "ring_yz", "encoding": "y", "variational": "yz", "entangler_gate": "cnot"}
+    custom, n = make_qnet("pqc", 3, 3, circuit=fields, layers=5)
+    assert custom.module.spec.name == "ring_yz" and n == 3 * 6 * 2 + 3 * 5 + 3
+    assert model_label("pqc", circuit=fields, layers=5) == ("ring_yz", "L5")
+    assert model_label("pqc", circuit=spec) == ("pqc3", "L4")
+    assert model_label("pqc1", layers=36) == ("pqc1", "L36")
+    assert model_label("nn", units=[16, 8]) == ("nn", "16x8")
+    with pytest.raises(ValueError, match="circuit: expected n_actions == 2"):
+        make_qnet("pqc", 3, 2, circuit=spec)

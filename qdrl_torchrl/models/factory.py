@@ -53,14 +53,26 @@ def make_circuit(
     return spec
 
 
-def model_label(module: nn.Module) -> tuple[str, str]:
-    """``(arch, size)`` of a Q-network for run names and summaries: ``("nn", "16x8")`` for an MLP,
-    the circuit's ``(name, "L<layers>")`` for a PQC."""
-    net = getattr(module, "module", module)
-    spec = getattr(net, "spec", None)
-    if spec is not None:
-        return spec.name, spec.size
-    return "nn", "x".join(str(u) for u in net.units)
+def model_label(
+    arch: str, *, circuit: str | Mapping | CircuitSpec | None = None, layers: int | None = None,
+    units: Sequence[int] | None = None,
+) -> tuple[str, str]:
+    """``(arch, size)`` naming a Q-network in run names and summaries, from the arguments of
+    :func:`make_qnet`: ``("nn", "256x128")``, or the circuit's name and ``"L<layers>"``
+    (``arch="pqc", circuit="hea", layers=20`` -> ``("hea", "L20")``; ``arch="pqc1"`` -> ``pqc1``).
+
+    Example:
+        >>> model_label("pqc", circuit={"name": "ring_yz", "encoding": "y"}, layers=8)
+        ('ring_yz', 'L8')
+    """
+    if arch == "nn":
+        return "nn", "x".join(str(int(u)) for u in units)
+    if arch != "pqc":
+        return arch, f"L{int(layers)}"
+    if isinstance(circuit, CircuitSpec):
+        return circuit.name, circuit.size
+    name = circuit if isinstance(circuit, str) else circuit["name"]
+    return name, f"L{int(layers)}"
 
 
 def make_qnet(
