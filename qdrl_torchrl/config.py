@@ -13,12 +13,16 @@ from __future__ import annotations
 
 import difflib
 import functools
+import typing
+import dataclasses
 from dataclasses import dataclass, field, fields, is_dataclass
 from pathlib import Path
 from typing import Any, Dict, List, Optional
 
 from hydra.core.config_store import ConfigStore
 from omegaconf import MISSING, DictConfig, OmegaConf
+
+from qdrl_torchrl.models.circuits import CircuitFields
 
 CONF_DIR = Path(__file__).resolve().parent.parent / "conf"
 MAX_LAYERS = 200
@@ -44,11 +48,9 @@ class EnvConfig:
 class ArchConfig:
     """The Q-function's kind (its size is the top-level ``layers`` or ``units``)."""
 
-    name: str = MISSING                       # models.factory.ARCHS
+    name: str = MISSING                       # models.factory.arch_names()
     backend: str = "fast"                     # PQC simulator: models.pqc.BACKENDS
-    readout: str = "single"                   # PQC readout: models.pqc.READOUTS
-    # Reserved for circuit presets (conf/circuit/): null for the NN and the built-in PQCs.
-    circuit: Optional[str] = None
+    readout: str = "single"                   # PQC readout: models.circuits.READOUT_PRESETS
 
 
 @dataclass
@@ -97,6 +99,7 @@ class Config:
     """One training run (``conf/config.yaml``)."""
 
     arch: ArchConfig = field(default_factory=ArchConfig)
+    circuit: Optional[CircuitFields] = None   # arch=pqc: the ansatz (conf/circuit/<name>.yaml)
     layers: Optional[int] = None              # PQC size
     units: Optional[List[int]] = None         # NN size (u1, u2)
     env: EnvConfig = field(default_factory=EnvConfig)
@@ -134,15 +137,23 @@ def user_groups(conf_dir: Path = CONF_DIR) -> list[str]:
 def schema_keys(schema=Config, prefix: str = "") -> dict[str, bool]:
     """Every key path of the schema -> whether below it any key is allowed (a ``Dict`` field)."""
     keys = {}
+    hints = typing.get_type_hints(schema)
     for f in fields(schema):
         path = f"{prefix}{f.name}"
         default = f.default_factory() if callable(f.default_factory) else f.default
-        if is_dataclass(default):
+        section = type(default) if is_dataclass(default) else _optional_dataclass(hints[f.name])
+        if section is not None:
             keys[path] = False
-            keys.update(schema_keys(type(default), f"{path}."))
+            keys.update(schema_keys(section, f"{path}."))
         else:
             keys[path] = isinstance(default, dict)
     return keys
+
+
+def _optional_dataclass(hint):
+    """``X`` for a field typed ``Optional[X]`` with ``X`` a dataclass (a section that may be null)."""
+    args = [a for a in typing.get_args(hint) if a is not type(None)]
+    return args[0] if len(args) == 1 and is_dataclass(args[0]) else None
 
 
 def check_key(key: str) -> None:
@@ -195,12 +206,13 @@ def check_overrides(overrides: list[str], conf_dir: Path = CONF_DIR) -> None:
 @functools.cache
 def registries() -> dict[str, tuple[str, ...]]:
     """Allowed values, from the modules that define them (imported on first use: torch)."""
-    from qdrl_torchrl.models.factory import ARCHS
-    from qdrl_torchrl.models.pqc import BACKENDS, READOUTS
+    from qdrl_torchrl.models.circuits import READOUT_PRESETS
+    from qdrl_torchrl.models.factory import arch_names
+    from qdrl_torchrl.models.pqc import BACKENDS
     from qdrl_torchrl.training.components import LOSS_FUNCTIONS
     from qdrl_torchrl.training.environments import ENV_KINDS
 
-    return {"arch.name": tuple(ARCHS), "arch.backend": tuple(BACKENDS), "arch.readout": tuple(READOUTS),
+    return {"arch.name": arch_names(), "arch.backend": tuple(BACKENDS), "arch.readout": tuple(READOUT_PRESETS),
             "algo.loss": tuple(LOSS_FUNCTIONS), "env.kind": tuple(ENV_KINDS)}
 
 
@@ -262,6 +274,11 @@ def check(c: Config) -> None:
             raise ConfigError(f"units={list(c.units)} is for arch=nn; arch={c.arch.name} is sized by layers=L")
         if not _is_int(c.layers) or not 1 <= c.layers <= MAX_LAYERS:
             raise ConfigError(f"layers={c.layers} is out of range; expected an integer in 1..{MAX_LAYERS}")
+    if (c.arch.name == "pqc") != (c.circuit is not None):
+        raise ConfigError(f"circuit={c.circuit.name if c.circuit else None} does not fit arch={c.arch.name}; "
+                          "expected a circuit (circuit=<name> of conf/circuit/) exactly with arch=pqc")
+    if c.circuit is not None:
+        _check_circuit(c)
     if c.seed is not None and not 0 <= c.seed < 2**31:
         raise ConfigError(f"seed={c.seed} is not allowed; expected null or an integer in 0..{2**31 - 1}")
     for key in ("max_iterations", "log_every", "checkpoint_every"):
@@ -304,3 +321,22 @@ def check_gym_env(gym_id: str) -> None:
             and len(observations.shape) == 1):
         raise ConfigError(f"env.gym_id={gym_id!r} has observation space {observations}; expected a "
                           "one-dimensional float32 Box")
+
+
+def _check_circuit(c: Config) -> None:
+    """The circuit's fields build a circuit of ``layers`` layers.  The world's feature and action
+    counts are not known before its env is made, so this checks on a stand-in world as large as
+    the fields need (names, axes, rules, gates); the network's builder checks the real sizes."""
+    from qdrl_torchrl.models.circuits import circuit_from_config
+
+    fields = dataclasses.asdict(c.circuit)
+    gates = fields["entangler"] if not isinstance(fields["entangler"], str) else []
+    table = fields["features"] if not isinstance(fields["features"], str) else None
+    n_qubits = fields["n_qubits"] or max([3, len(table[0]) if table else 0]
+                                         + [q + 1 for g in gates for q in g[1:] if _is_int(q)])
+    flat = [f for layer in table for q in layer for f in q] if table else []
+    n_features = max([n_qubits] + [f + 1 for f in flat if _is_int(f)])
+    try:
+        circuit_from_config(fields, n_qubits=n_qubits, n_layers=c.layers, n_features=n_features, n_actions=1)
+    except (ValueError, TypeError, IndexError) as exc:
+        raise ConfigError(f"circuit {c.circuit.name!r}: {exc}") from None

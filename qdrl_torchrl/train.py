@@ -40,11 +40,13 @@ def torch_threads_of(config: Config) -> int:
     n_qubits = None
     if config.torch_threads == "auto" and config.arch.name != "nn":
         # the circuit's width follows the env's observation, as when the Q-network is built
-        from qdrl_torchrl.models import default_n_qubits
+        from qdrl_torchrl.models import make_circuit
         from qdrl_torchrl.training.environments import make_gym_env
 
         env = make_gym_env(config.env.kind, config.env.gym_id, max_episode_steps=config.env.max_episode_steps)
-        n_qubits = default_n_qubits(config.arch.name, env.observation_space.shape[-1])
+        circuit = config.arch.name if config.circuit is None else dataclasses.asdict(config.circuit)
+        n_qubits = make_circuit(circuit, env.observation_space.shape[-1], int(env.action_space.n),
+                                layers=config.layers, readout=config.arch.readout).n_qubits
         env.close()
     cores = available_cores()
     n_jobs = None  # a local joblib sweep runs n_jobs runs at a time
@@ -52,6 +54,16 @@ def torch_threads_of(config: Config) -> int:
         n_jobs = HydraConfig.get().launcher.get("n_jobs")
     return resolve_torch_threads(config.torch_threads, arch=config.arch.name, n_qubits=n_qubits,
                                  cores=cores, parallel_jobs=parallel_jobs_of(n_jobs, cores))
+
+
+def run_label(cfg: DictConfig) -> tuple[str, str]:
+    """``(arch, size)`` of the run's Q-network: ``("nn", "256x128")``, ``("pqc1", "L36")``, or for
+    ``arch=pqc`` the circuit's name (``("hea", "L20")``)."""
+    from qdrl_torchrl.models import model_label
+
+    circuit = cfg.get("circuit")
+    return model_label(cfg.arch.name, circuit=None if circuit is None else OmegaConf.to_container(circuit),
+                       layers=cfg.layers, units=cfg.units)
 
 
 def prepare_run_dir(cfg: DictConfig) -> tuple[Path, int, DictConfig]:
@@ -63,14 +75,14 @@ def prepare_run_dir(cfg: DictConfig) -> tuple[Path, int, DictConfig]:
     from qdrl_torchrl.training import run_dir as rd
     from qdrl_torchrl.training import run_files
 
-    size = run_files.size_label(cfg.arch.name, cfg.layers, cfg.units)
+    arch, size = run_label(cfg)
     seed = cfg.seed
     run_dir = Path(cfg.run_dir) if cfg.run_dir else None
     resolved = OmegaConf.create(OmegaConf.to_container(cfg, resolve=True))
     if seed is None and run_dir is not None and (run_dir / run_files.CONFIG).is_file():
         seed = OmegaConf.load(run_dir / run_files.CONFIG).seed  # resume an OS-seeded run
     if seed is None and run_dir is None:
-        prefix = run_files.run_name(cfg.env.name, cfg.arch.name, size, seed="")
+        prefix = run_files.run_name(cfg.env.name, arch, size, seed="")
         same = rd.same_config_runs(Path(cfg.out_dir), prefix, resolved, VOLATILE_KEYS)
         incomplete = [d for d in same if run_files.read_summary(d) is None]
         if len(incomplete) > 1:
@@ -85,7 +97,7 @@ def prepare_run_dir(cfg: DictConfig) -> tuple[Path, int, DictConfig]:
                       "pass seed=N for a new run")
     if seed is None:
         seed = secrets.randbelow(2**31)
-    name = run_files.run_name(cfg.env.name, cfg.arch.name, size, seed)
+    name = run_files.run_name(cfg.env.name, arch, size, seed)
     run_dir = run_dir or Path(cfg.out_dir) / name
     resolved.seed = seed
     saved = run_dir / run_files.CONFIG
@@ -169,9 +181,9 @@ def run(cfg: DictConfig) -> dict | None:
                      else "no checkpoint yet (still in the random warm-up)")
             print(f"{stop}: {where}; resume with: {resume_hint(seed)}", file=sys.stderr, flush=True)
             raise SystemExit(stop.exit_status) from None
+        arch, size = run_label(cfg)
         summary = {
-            "arch": cfg.arch.name, "env": cfg.env.name,
-            "size": run_files.size_label(cfg.arch.name, cfg.layers, cfg.units),
+            "arch": arch, "env": cfg.env.name, "size": size,
             "layers": cfg.layers, "units": None if cfg.units is None else list(cfg.units),
             "seed": seed, **result, "complete": True,
         }

@@ -23,7 +23,7 @@ def make_cfg(*overrides: str, hydra_cfg: bool = False):
 
 
 def test_groups_list_the_paper_grid():
-    assert group_options("arch") == ["nn", "pqc1", "pqc3"]
+    assert group_options("arch") == ["nn", "pqc", "pqc1", "pqc3"]
     assert set(group_options("env")) == {*ENVS, "gym"}  # gym: your own env (test_train_own_env.py)
     assert set(group_options("paper")) <= set(ENVS)
     models = group_options("model")
@@ -134,7 +134,7 @@ def test_bad_values_are_named(overrides, message):
 
 
 @pytest.mark.parametrize("overrides,message", [
-    (["arch=foo"], "unknown arch 'foo'; expected one of nn, pqc1, pqc3"),
+    (["arch=foo"], "unknown arch 'foo'; expected one of nn, pqc, pqc1, pqc3"),
     (["env=6x6"], "unknown env '6x6'; expected one of 3x3, 4x4, 5x5, cartpole, dynamic, frozenlake"),
     (["+model=nn-1x1"], "unknown model 'nn-1x1'"),
     (["layers=[1,"], "malformed override 'layers=\\[1,'"),

@@ -30,13 +30,17 @@ adds one; :func:`circuit_from_config` builds one from plain fields (a ``conf/cir
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import math
+import re
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
+from typing import Any, Optional
 
 __all__ = [
     "CircuitSpec",
+    "CircuitFields",
     "ACTIVATIONS",
     "AXES",
     "ENTANGLER_GATES",
@@ -161,8 +165,8 @@ class CircuitSpec:
         for flag in ("initial_block", "trainable_input_scale"):
             if not isinstance(getattr(self, flag), bool):
                 raise ValueError(f"{flag}: expected true or false; got {getattr(self, flag)!r}")
-        if not isinstance(self.name, str) or not self.name:
-            raise ValueError(f"name: expected a non-empty string; got {self.name!r}")
+        if not isinstance(self.name, str) or not re.fullmatch(r"[A-Za-z0-9_]+", self.name):
+            raise ValueError(f"name: expected letters, digits and _ (it names run directories); got {self.name!r}")
         object.__setattr__(self, "encoding_axes", enc)
         object.__setattr__(self, "feature_table", table)
         object.__setattr__(self, "entangler", tuple((str(g), int(a), int(b)) for g, a, b in ent))
@@ -343,12 +347,29 @@ def released_feature_table(n_qubits: int, n_layers: int, n_enc: int, n_features:
     )
 
 
+@dataclass
+class CircuitFields:
+    """The plain fields of a ``conf/circuit/*.yaml`` file (the config schema's ``circuit``
+    section); :func:`circuit_from_config` turns them into a spec sized for a world."""
+
+    name: str = "???"               # the run label (letters, digits, _)
+    encoding: Any = "???"           # axes per qubit: one string for all, or one per qubit
+    n_qubits: Optional[int] = None  # null: one qubit per feature
+    features: Any = "qubit"         # a FEATURE_RULES rule or an (L, Q, n_enc) nested list
+    activation: str = "atan"        # atan | identity
+    trainable_input_scale: bool = True
+    variational: str = "xyz"        # axes of every qubit's variational block
+    entangler: Any = "ring"         # an ENTANGLER_PRESETS name or a list of [gate, q0, q1]
+    entangler_gate: str = "cz"      # cz | cnot | swap (for a preset entangler)
+    initial_block: bool = True
+
+
 def circuit_from_config(
     fields: Mapping, *, n_qubits: int | None = None, n_layers: int, n_features: int, n_actions: int
 ) -> CircuitSpec:
     """A spec from plain fields (a ``conf/circuit/*.yaml`` file), sized for a world.
 
-    Fields (all optional but ``name`` and ``encoding``)::
+    Fields (all optional but ``name`` and ``encoding``; see :class:`CircuitFields`)::
 
         name: hea                 # the run label
         n_qubits: null            # null: one qubit per feature
@@ -360,33 +381,34 @@ def circuit_from_config(
         entangler: chain          # ring | chain | all_to_all | none | list of [gate, q0, q1]
         entangler_gate: cnot      # cz | cnot | swap (for a preset entangler)
         initial_block: true
-        readout: single           # single | pairs | list of qubit lists (one per action)
 
-    ``n_qubits``, if given, overrides the file's.  Unknown fields are refused.
+    and, from Python, ``readout`` (``single`` | ``pairs`` | a list of qubit lists, one per
+    action; in a training config the readout is ``arch.readout``).  ``n_qubits``, if given,
+    overrides the fields'.  Unknown fields are refused.
     """
-    known = {"name", "n_qubits", "encoding", "features", "activation", "trainable_input_scale",
-             "variational", "entangler", "entangler_gate", "initial_block", "readout"}
+    known = {f.name for f in dataclasses.fields(CircuitFields)} | {"readout"}
     unknown = sorted(set(fields) - known)
     if unknown:
         raise ValueError(f"circuit: expected fields from {sorted(known)}; got unknown {unknown}")
-    if "name" not in fields or "encoding" not in fields:
+    f = {**dataclasses.asdict(CircuitFields()), "readout": "single", **fields}
+    if f["name"] == "???" or f["encoding"] == "???":
         raise ValueError(f"circuit: expected at least the fields name and encoding; got {sorted(fields)}")
     n_features = _int("n_features", n_features, 1)
     n_actions = _int("n_actions", n_actions, 1)
     if n_qubits is None:
-        n_qubits = fields.get("n_qubits") or n_features
+        n_qubits = f["n_qubits"] or n_features
     n_qubits = _int("n_qubits", n_qubits, 1)
     n_layers = _int("n_layers", n_layers, 1)
-    enc = fields["encoding"]
+    enc = f["encoding"]
     enc = (enc,) * n_qubits if isinstance(enc, str) else tuple(enc)
     n_enc = len(enc[0]) if enc and isinstance(enc[0], str) else 0
-    features = fields.get("features", "qubit")
+    features = f["features"]
     if isinstance(features, str):
         features = feature_table(features, n_qubits, n_layers, max(n_enc, 1), n_features)
-    entangler = fields.get("entangler", "ring")
+    entangler = f["entangler"]
     if isinstance(entangler, str):
-        entangler = entangler_gates(entangler, n_qubits, fields.get("entangler_gate", "cz"))
-    readout = fields.get("readout", "single")
+        entangler = entangler_gates(entangler, n_qubits, f["entangler_gate"])
+    readout = f["readout"]
     preset = readout if isinstance(readout, str) else None
     if preset is not None:
         readout = readout_qubits(readout, n_actions)
@@ -395,10 +417,9 @@ def circuit_from_config(
     check_readout_fits(readout, n_qubits, preset)
     return CircuitSpec(
         n_qubits=n_qubits, n_layers=n_layers, n_features=n_features, encoding_axes=enc,
-        feature_table=features, variational_axes=fields.get("variational", "xyz"),
-        entangler=entangler, readout=readout, initial_block=fields.get("initial_block", True),
-        activation=fields.get("activation", "atan"),
-        trainable_input_scale=fields.get("trainable_input_scale", True), name=fields["name"],
+        feature_table=features, variational_axes=f["variational"], entangler=entangler,
+        readout=readout, initial_block=f["initial_block"], activation=f["activation"],
+        trainable_input_scale=f["trainable_input_scale"], name=f["name"],
     )
 
 

@@ -12,10 +12,15 @@ from qdrl_torchrl.models.mlp import MLP, check_units
 from qdrl_torchrl.models.pqc import BACKENDS, ReuploadingPQC, spec_from_arguments
 from qdrl_torchrl.models.value_module import QuantumValueModule
 
-__all__ = ["ARCHS", "make_qnet", "make_circuit", "model_label", "parameter_groups", "count_parameters"]
+__all__ = ["ARCHS", "arch_names", "make_qnet", "make_circuit", "model_label", "parameter_groups", "count_parameters"]
 
 ARCHS = ("nn", "pqc")  # and every registered circuit name, as "pqc" with that circuit
 PQC_PARAMETER_NAMES = ("theta", "input_scale", "output_scale")
+
+
+def arch_names() -> tuple[str, ...]:
+    """Every ``arch`` :func:`make_qnet` accepts: ``nn``, ``pqc`` and the registered circuits."""
+    return ARCHS + circuit_names()
 
 
 def count_parameters(module: nn.Module) -> int:
@@ -114,8 +119,8 @@ def make_qnet(
         >>> n
         444
     """
-    if arch not in ARCHS and arch not in circuit_names():
-        raise ValueError(f"arch: expected one of {ARCHS + circuit_names()}; got {arch!r}")
+    if arch not in arch_names():
+        raise ValueError(f"arch: expected one of {arch_names()}; got {arch!r}")
     for name, v in (("n_features", n_features), ("n_actions", n_actions)):
         if isinstance(v, bool) or not isinstance(v, int) or v < 1:
             raise ValueError(f"{name}: expected an int >= 1; got {v!r}")

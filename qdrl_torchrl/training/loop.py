@@ -94,8 +94,10 @@ def build_agent(cfg: Config, env) -> Agent:
     n_actions = env.action_spec.space.n
     arch, algo = cfg.arch, cfg.algo
     quantum = arch.name != "nn"
+    circuit = None if cfg.circuit is None else dataclasses.asdict(cfg.circuit)
     qnet, n_params = make_qnet(arch.name, n_features, n_actions, layers=cfg.layers, units=cfg.units,
-                               readout=arch.readout if quantum else "single", backend=arch.backend)
+                               circuit=circuit, readout=arch.readout if quantum else None,
+                               backend=arch.backend)
     actor = make_actor(qnet.to(cfg.device), env.action_spec)
     policy, egreedy = make_exploration_policy(actor, env.action_spec, algo.eps.start)
     loss_module = make_loss(actor, env.action_spec, gamma=algo.gamma, loss=algo.loss)

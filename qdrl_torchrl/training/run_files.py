@@ -39,13 +39,6 @@ VERSIONED_PACKAGES = ("torch", "torchrl", "tensordict", "gymnasium", "pybullet",
                       "hydra-core", "omegaconf", "pennylane", "qdrl_torchrl")
 
 
-def size_label(arch: str, layers: int | None, units) -> str:
-    """``L36`` for a PQC, ``256x128`` for an NN."""
-    if arch == "nn":
-        return "x".join(str(int(u)) for u in units)
-    return f"L{int(layers)}"
-
-
 def run_name(env: str, arch: str, size: str, seed: int) -> str:
     return f"{env}-{arch}-{size}-seed{seed}"
 
