@@ -15,7 +15,7 @@ import pytest
 from conftest import REPO, run_module
 
 BAD_INPUT = [
-    (["arch=foo"], "unknown arch 'foo'; expected one of nn, pqc1, pqc3"),
+    (["arch=foo"], "unknown arch 'foo'; expected one of nn, pqc, pqc1, pqc3"),
     (["env=6x6"], "unknown env '6x6'"),
     (["arch=pqc1", "layers=0"], "layers=0 is out of range; expected an integer in 1..200"),
     (["arch=nn", "layers=36"], "layers=36 is for the PQCs"),
