@@ -222,9 +222,9 @@ class ReuploadingPQC(nn.Module):
         return None, self.theta
 
     def encoding_angles(self, x: torch.Tensor) -> torch.Tensor:
-        """Encoding angles ``act(lambda s)``: ``(L, B, Q, n_enc)`` for observations ``x (B, F)``."""
-        feats = x[:, self._fixed()["features"]].transpose(0, 1)  # (1 or L, B, Q, n_enc)
-        x = self.input_scale.unsqueeze(1) * feats
+        """Encoding angles ``act(lambda s)``: ``(L, Q, n_enc, B)`` for observations ``x (B, F)``."""
+        feats = x.t()[self._fixed()["features"]]  # (1 or L, Q, n_enc, B)
+        x = self.input_scale.unsqueeze(-1) * feats
         return torch.atan(x) if self.spec.activation == "atan" else x
 
     def expectations(self, x: torch.Tensor) -> torch.Tensor:
@@ -276,16 +276,17 @@ class ReuploadingPQC(nn.Module):
 
     def _grouped_expectations(self, x: torch.Tensor) -> torch.Tensor:
         t = self._fixed()
-        phi = self.encoding_angles(x)  # (L, B, Q, n_enc)
+        phi = self.encoding_angles(x)  # (L, Q, n_enc, B)
         axes = self.spec.encoding_axes
         if len(set(axes)) == 1:
-            enc = sim.axes_quaternions(phi, axes[0])  # (L, B, Q, 4)
+            enc = sim.axes_quaternions(phi, axes[0], dim=2)  # (L, Q, B, 4)
         else:
-            enc = torch.stack([sim.axes_quaternions(phi[:, :, q], a) for q, a in enumerate(axes)], 2)
+            enc = torch.stack([sim.axes_quaternions(phi[:, q], a, dim=1) for q, a in enumerate(axes)], 1)
+        enc = enc.permute(0, 2, 1, 3)  # (L, B, Q, 4)
         theta0, theta = self._layer_theta()
         var = self.spec.variational_axes
-        gates = sim.quat_mul(sim.axes_quaternions(theta, var).unsqueeze(1), enc)  # (L, B, Q, 4)
-        init = None if theta0 is None else sim.axes_quaternions(theta0, var)
+        gates = sim.quat_mul(sim.block_quaternions(theta, var).unsqueeze(1), enc)  # (L, B, Q, 4)
+        init = None if theta0 is None else sim.block_quaternions(theta0, var)
         psi = sim.grouped_state(init, gates, t["entangler"], self._groups, self.workspaces)
         probs = psi.real.square() + psi.imag.square()
         return probs @ t["readout"]

@@ -16,7 +16,7 @@ See ``docs/MODELS.md`` for why each method is fast where it is used.
 """
 
 from qdrl_torchrl.models.simulator import common, dense, grouped
-from qdrl_torchrl.models.simulator.common import BufferPool, axes_quaternions, quat_mul
+from qdrl_torchrl.models.simulator.common import BufferPool, axes_quaternions, block_quaternions, quat_mul
 from qdrl_torchrl.models.simulator.dense import DENSE_MAX_QUBITS, DenseChain, DensePlan
 from qdrl_torchrl.models.simulator.grouped import Entangler, GroupedChain, grouped_state, qubit_groups
 
@@ -28,6 +28,7 @@ __all__ = [
     "Entangler",
     "GroupedChain",
     "axes_quaternions",
+    "block_quaternions",
     "common",
     "dense",
     "grouped",

@@ -12,8 +12,9 @@ __all__ = [
     "AXIS_INDEX",
     "BufferPool",
     "axes_quaternions",
+    "block_quaternions",
     "axis_quaternion",
-    "basis_change",
+    "unnormalised_basis_change",
     "bit",
     "embed",
     "entangler_permutation",
@@ -70,13 +71,58 @@ def axis_quaternion(angle: torch.Tensor, axis: str, dim: int = -1) -> torch.Tens
     return torch.stack(comps, dim)
 
 
-def axes_quaternions(angles: torch.Tensor, axes: str) -> torch.Tensor:
-    """``R_{axes[m-1]}(angles[..., m-1]) ... R_{axes[0]}(angles[..., 0])`` (time order: the first
-    axis acts first) as quaternions ``(..., 4)``."""
-    q = axis_quaternion(angles[..., 0], axes[0])
+def axes_quaternions(angles: torch.Tensor, axes: str, dim: int = -1) -> torch.Tensor:
+    """``R_{axes[m-1]}(a_{m-1}) ... R_{axes[0]}(a_0)`` (time order: the first axis acts first) for
+    the angles ``a_k = angles.select(dim, k)``, as quaternions stacked on the last dimension,
+    multiplied from the first gate on."""
+    q = axis_quaternion(angles.select(dim, 0), axes[0])
     for k in range(1, len(axes)):
-        q = quat_mul(axis_quaternion(angles[..., k], axes[k]), q)
+        q = quat_mul(axis_quaternion(angles.select(dim, k), axes[k]), q)
     return q
+
+
+def block_quaternions(angles: torch.Tensor, axes: str) -> torch.Tensor:
+    """The same product as :func:`axes_quaternions`, multiplied from the last gate on and with the
+    rotations' zero components left out of every product (a variational block of the paper,
+    ``RZ RY RX``, takes 14 operations instead of 50)."""
+    half = 0.5 * angles
+    c, s = torch.cos(half), torch.sin(half)
+    q = _sparse_axis(c[..., -1], s[..., -1], axes[-1])
+    for k in range(len(axes) - 2, -1, -1):
+        q = _sparse_mul(q, _sparse_axis(c[..., k], s[..., k], axes[k]))
+    zero = torch.zeros_like(c[..., 0])
+    return torch.stack([zero if isinstance(v, int) else v for v in q], -1)
+
+
+def _sparse_axis(c, s, axis):
+    q = [c, 0, 0, 0]
+    q[AXIS_INDEX[axis]] = s
+    return q
+
+
+def _sparse_mul(p, q):
+    """Hamilton product of quaternions whose components may be the exact integer 0."""
+    pw, px, py, pz = p
+    qw, qx, qy, qz = q
+
+    def term(sign, a, b):
+        return None if isinstance(a, int) or isinstance(b, int) else (sign, a * b)
+
+    def total(*terms):
+        out = 0
+        for t in terms:
+            if t is None:
+                continue
+            sign, v = t
+            out = (v if sign > 0 else -v) if isinstance(out, int) else (out + v if sign > 0 else out - v)
+        return out
+
+    return [
+        total(term(1, pw, qw), term(-1, px, qx), term(-1, py, qy), term(-1, pz, qz)),
+        total(term(1, pw, qx), term(1, px, qw), term(1, py, qz), term(-1, pz, qy)),
+        total(term(1, pw, qy), term(-1, px, qz), term(1, py, qw), term(1, pz, qx)),
+        total(term(1, pw, qz), term(1, px, qy), term(-1, py, qx), term(1, pz, qw)),
+    ]
 
 
 def quat_to_su2(q: torch.Tensor) -> torch.Tensor:
@@ -107,73 +153,53 @@ def rotation_monomials(axes: str) -> torch.Tensor:
     return torch.stack(rows)
 
 
-def _scale(c, v):
-    """``c * v`` where ``v`` may be an exact integer (0, +-1 cost no multiplication)."""
-    if isinstance(v, int):
-        return 0 if v == 0 else c if v == 1 else -c if v == -1 else c * v
-    return c * v
-
-
-def _add(a, b):
-    if isinstance(a, int) and a == 0:
-        return b
-    if isinstance(b, int) and b == 0:
-        return a
-    return a + b
-
-
-def _sub(a, b):
-    if isinstance(b, int) and b == 0:
-        return a
-    if isinstance(a, int) and a == 0:
-        return -b
-    return a - b
-
-
 def block_angle_gradients(theta: torch.Tensor, axes: str, hs: torch.Tensor) -> torch.Tensor:
     """Gradients ``(..., m)`` of the angles ``theta (..., m)`` of a rotation block
     ``R_{axes[m-1]} ... R_{axes[0]}`` from ``hs (..., 3)``, the gradients of the Pauli generators
     ``(-i/2) sigma`` inserted at the block's end.
 
     ``d/dt_k`` of the block is ``(-i/2) (n_k . sigma)`` times it, with ``n_k = R_{m-1} ... R_{k+1}
-    e_{axes[k]}`` the axis carried to the end by the later gates' rotation matrices, so the
-    gradient is ``n_k . hs``.  The vectors are built symbolically (exact zeros and ones cost
-    nothing), so ``xyz`` takes about ten operations."""
+    e_{axes[k]}`` (the rotation matrices of the later gates), so the gradient is ``n_k . hs =
+    (R_{k+1}^T ... R_{m-1}^T hs)_{axes[k]}``: ``hs`` is rotated back one gate at a time, from the
+    end, and each angle reads its own axis' component (only the components still needed are
+    computed)."""
     c, s = torch.cos(theta), torch.sin(theta)
-    cs = [(c[..., j], s[..., j]) for j in range(len(axes))]
-    h = hs.unbind(-1)
-    out = []
-    for k, a in enumerate(axes):
-        v = [0, 0, 0]
-        v[AXIS_INDEX[a] - 1] = 1
-        for j in range(k + 1, len(axes)):
-            cj, sj = cs[j]
-            vx, vy, vz = v
-            if axes[j] == "x":
-                v = [vx, _sub(_scale(cj, vy), _scale(sj, vz)), _add(_scale(sj, vy), _scale(cj, vz))]
-            elif axes[j] == "y":
-                v = [_add(_scale(cj, vx), _scale(sj, vz)), vy, _sub(_scale(cj, vz), _scale(sj, vx))]
-            else:
-                v = [_sub(_scale(cj, vx), _scale(sj, vy)), _add(_scale(sj, vx), _scale(cj, vy)), vz]
-        g = 0
-        for vc, hc in zip(v, h):
-            g = _add(g, _scale(hc, vc))
-        out.append(g if not isinstance(g, int) else torch.zeros_like(h[0]))
+    w = list(hs.unbind(-1))
+    out = [None] * len(axes)
+    for k in range(len(axes) - 1, -1, -1):
+        out[k] = w[AXIS_INDEX[axes[k]] - 1]
+        if k == 0:
+            break
+        needed = {AXIS_INDEX[a] - 1 for a in axes[:k]} | {i for a in axes[1:k] for i in _MIXED[a]}
+        ck, sk = c[..., k], s[..., k]
+        i, j = _MIXED[axes[k]]  # R_a^T mixes components i, j: (c v_i + s v_j, c v_j - s v_i)
+        vi, vj = w[i], w[j]
+        if i in needed:
+            w[i] = ck * vi + sk * vj
+        if j in needed:
+            w[j] = ck * vj - sk * vi
     return torch.stack(out, -1)
+
+
+# R_a(t)^T v: the two components a rotation about a mixes, in the order (i, j) for which
+# v_i' = cos t v_i + sin t v_j and v_j' = cos t v_j - sin t v_i
+_MIXED = {"x": (1, 2), "y": (2, 0), "z": (0, 1)}
 
 
 # --------------------------------------------------------------------------------------------
 # fixed matrices of a circuit (float64 / complex128, built once)
 # --------------------------------------------------------------------------------------------
 
-_H = torch.tensor([[1, 1], [1, -1]], dtype=torch.complex128) / 2**0.5
+_H_UNNORMALISED = torch.tensor([[1, 1], [1, -1]], dtype=torch.complex128)  # sqrt(2) H
 _S = torch.tensor([[1, 0], [0, 1j]], dtype=torch.complex128)
-BASIS_CHANGES = {"x": _H, "y": _S @ _H, "z": torch.eye(2, dtype=torch.complex128)}
+_UNNORMALISED_BASIS_CHANGES = {"x": _H_UNNORMALISED, "y": _S @ _H_UNNORMALISED,
+                               "z": torch.eye(2, dtype=torch.complex128)}
 
 
-def basis_change(axis: str) -> torch.Tensor:
-    """``B`` with ``R_axis(a) = B RZ(a) B^dagger``: ``H`` for x, ``S H`` for y, ``I`` for z."""
-    return BASIS_CHANGES[axis]
+def unnormalised_basis_change(axis: str) -> torch.Tensor:
+    """``b`` with ``R_axis(a) = B RZ(a) B^dagger`` for ``B = b / sqrt(2)`` (x: ``B = H``; y: ``B =
+    S H``) or ``B = b = I`` (z); every entry of ``b`` is 0, +-1 or +-i."""
+    return _UNNORMALISED_BASIS_CHANGES[axis]
 
 
 def bit(index: torch.Tensor, qubit: int, n_qubits: int) -> torch.Tensor:

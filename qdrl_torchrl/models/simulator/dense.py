@@ -28,7 +28,6 @@ import torch
 from qdrl_torchrl.models.simulator.common import (
     PAULI_MINUS_I,
     BufferPool,
-    basis_change,
     block_angle_gradients,
     bit,
     embed,
@@ -36,6 +35,7 @@ from qdrl_torchrl.models.simulator.common import (
     kron_batched,
     readout_matrix,
     rotation_monomials,
+    unnormalised_basis_change,
 )
 
 __all__ = ["DensePlan", "DenseChain", "dense_fixed_matrices", "dense_angles", "dense_phases",
@@ -66,15 +66,23 @@ class DensePlan:
         self.initial_block = spec.initial_block
         self.variational_axes = spec.variational_axes
         axes = spec.encoding_axes
-        b = [embed([basis_change(axes[qq][k]) for qq in range(q)], q) for k in range(self.n_enc)]
-        self.between = (torch.stack([b[k + 1].conj().t() @ b[k] for k in range(self.n_enc - 1)])
+        # unnormalised basis changes b_k = 2^(m_k/2) B_k (m_k: qubits whose k-th axis is not z), so
+        # that for the paper's circuits every stored entry is a dyadic rational, exact in float32
+        # (.double() then loses nothing); the chain starts from b_0^dag (states scaled by
+        # 2^(m_0/2)) and the factor is taken out again after each layer's last diagonal (post),
+        # so states and adjoints scale inversely and no gradient formula changes
+        b = [embed([unnormalised_basis_change(axes[qq][k]) for qq in range(q)], q) for k in range(self.n_enc)]
+        m = [sum(a[k] != "z" for a in axes) for k in range(self.n_enc)]
+        self.between = (torch.stack([b[k + 1].mH @ b[k] * 2.0 ** (-(m[k] + m[k + 1]) / 2)
+                                     for k in range(self.n_enc - 1)])
                         if self.n_enc > 1 else torch.zeros(0, n, n, dtype=torch.complex128))
         perm, sign = entangler_permutation(spec.entangler, q)
         ent = torch.zeros(n, n, dtype=torch.complex128)
         ent[torch.arange(n), perm] = sign.to(torch.complex128)
         self.ent = ent
-        self.left = b[0].conj().t() @ ent  # after U_var(theta_l), l < L: U_ent then B_0^dag
-        self.post = b[-1]  # after the last diagonal of a layer
+        self.left = b[0].mH @ ent  # after U_var(theta_l), l < L: U_ent then B_0^dag (scaled)
+        self.post = b[-1] * 2.0 ** (-(m[-1] + m[0]) / 2)  # after a layer's last diagonal
+        left_scale = 2.0 ** -m[0]  # of left X left^H, to the normalised B_0^dag U_ent
         self.monomials = rotation_monomials(spec.variational_axes)
         idx = torch.arange(n)
         z = torch.stack([1 - 2 * bit(idx, qq, q) for qq in range(q)])
@@ -91,8 +99,8 @@ class DensePlan:
         gens = torch.stack(
             [embed({qq: PAULI_MINUS_I[p]}, q) for p in (1, 2, 3) for qq in range(q)]
         )  # (3Q, n, n), sigma-major
-        forms = [0.5 * (v @ gens @ v.mH).transpose(-1, -2).reshape(3 * q, n * n).t()
-                 for v in (self.left, ent)]
+        forms = [0.5 * scale * (v @ gens @ v.mH).transpose(-1, -2).reshape(3 * q, n * n).t()
+                 for v, scale in ((self.left, left_scale), (ent, 1.0))]
         rows = spec.n_layers + int(spec.initial_block)
         self.theta_forms = torch.stack([forms[0]] * (rows - 1) + [forms[1]])  # (rows, n*n, 3Q)
         self.readout = readout_matrix(spec.readout, q)
