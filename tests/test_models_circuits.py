@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import copy
 import dataclasses
-import math
 import random
 
 import pytest
@@ -26,22 +25,9 @@ from qdrl_torchrl.models.circuits import (
     released_feature_table,
 )
 from qdrl_torchrl.models.pennylane_backend import pennylane_expectations
+from test_models_pqc import _randomise, _require_pennylane
 
 PRESETS = tuple(PRESET_FIELDS)
-
-
-def _require_pennylane():
-    if qml is None:
-        pytest.fail("PennyLane is required for the reference tests: pip install qdrl_torchrl[test]")
-
-
-def _randomise(net: ReuploadingPQC, seed: int) -> ReuploadingPQC:
-    g = torch.Generator().manual_seed(seed)
-    with torch.no_grad():
-        net.theta.copy_(torch.rand(net.theta.shape, generator=g, dtype=torch.float64) * 2 * math.pi)
-        net.input_scale.copy_(torch.rand(net.input_scale.shape, generator=g, dtype=torch.float64) * 3 - 1.5)
-        net.output_scale.copy_(torch.rand(net.output_scale.shape, generator=g, dtype=torch.float64) * 4 - 2)
-    return net
 
 
 def _all_grads(net, x, q, weights):
@@ -52,7 +38,7 @@ def _all_grads(net, x, q, weights):
 
 def _compare_with_pennylane(spec: CircuitSpec, method: str, seed: int, n_states: int = 4):
     """The fast simulator in float64 against the PennyLane QNode of the same spec."""
-    net = _randomise(ReuploadingPQC(spec, method=method).double(), seed)
+    net = _randomise(ReuploadingPQC(spec, method=method), seed).double()
     g = torch.Generator().manual_seed(seed + 1)
     x = (torch.randn(n_states, spec.n_features, generator=g, dtype=torch.float64) * 2).requires_grad_()
     q = net(x)
@@ -181,7 +167,7 @@ def _definition(name, theta, lam, x, n_q, n_f):
 def test_presets_are_their_definitions(name, n_qubits):
     _require_pennylane()
     spec = get_circuit(name, n_qubits=n_qubits, n_layers=2, n_features=n_qubits, n_actions=3)
-    net = _randomise(ReuploadingPQC(spec).double(), 5)
+    net = _randomise(ReuploadingPQC(spec), 5).double()
     dev = qml.device("default.qubit", wires=n_qubits)
     theta, lam = net.theta.detach().numpy(), net.input_scale.detach().numpy()
     qnode = qml.QNode(lambda s: _definition(name, theta, lam, s, n_qubits, n_qubits), dev)

@@ -35,7 +35,7 @@ import itertools
 import math
 import re
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any, Optional
 
 __all__ = [
@@ -118,7 +118,7 @@ class CircuitSpec:
     initial_block: bool = True
     activation: str = "atan"
     trainable_input_scale: bool = True
-    name: str = field(default="custom", compare=True)
+    name: str = "custom"
 
     def __post_init__(self):
         q = _int("n_qubits", self.n_qubits, 1)
