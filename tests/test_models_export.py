@@ -73,3 +73,28 @@ def test_export_runs_on_a_device_with_shots():
     x = np.array([0.5, -1.0, 2.0])
     exact = net.double()(torch.tensor(x)).detach().numpy()
     assert np.allclose(qnode.q_values(x), exact, atol=0.05)
+
+
+@pytest.mark.parametrize("circuit,readout,n_q,n_a", [("hea", "single", 3, 3), ("alltoall", "pairs", 4, 2)])
+def test_export_of_other_circuits_matches(circuit, readout, n_q, n_a):
+    _require_pennylane()
+    torch.manual_seed(1)
+    module, _ = make_qnet("pqc", n_q, n_a, circuit=circuit, layers=2, readout=readout)
+    with torch.no_grad():
+        module.module.input_scale.uniform_(-2, 2)
+    qnode = to_pennylane_qnode(module)
+    x = torch.randn(3, n_q).double()
+    assert np.allclose(qnode.q_values(x.numpy()), module.module.double()(x).detach().numpy(), atol=1e-10)
+
+
+def test_draw_shows_the_spec_gates():
+    from qdrl_torchrl.models import CircuitSpec
+
+    spec = CircuitSpec(n_qubits=3, n_layers=1, n_features=2, encoding_axes=("z",) * 3,
+                       feature_table=(((1,), (0,), (1,)),), variational_axes="y",
+                       entangler=(("cnot", 2, 0), ("swap", 0, 1)), readout=((0, 2),), initial_block=False)
+    lines = draw_circuit(ReuploadingPQC(spec)).splitlines()
+    assert lines[0].startswith("0: ──RZ[s1]──RY──╭X──╭x")
+    assert "RZ[s0]" in lines[1] and "╰x" in lines[1]
+    assert "╰●" in lines[2]
+    assert lines[0].endswith("┤ ╭<Z@Z>") and lines[2].endswith("┤ ╰<Z@Z>") and lines[1].endswith("┤")
