@@ -156,8 +156,8 @@ def main(argv=None) -> None:
         if baseline_dir and CASES[name][2] in BASELINE_CIRCUITS:
             runs = {"baseline": [], "this": []}
             for _ in range(a.rounds):
-                runs["baseline"].append(_spawn(common, baseline_dir.name)["fwd_bwd_ms"])
-                runs["this"].append(_spawn(common)["fwd_bwd_ms"])
+                runs["baseline"].append(_spawn(common, baseline_dir.name))
+                runs["this"].append(_spawn(common))
             side_by_side.append((name, runs))
         fast = _spawn(common)
         pl = None
@@ -180,12 +180,16 @@ def main(argv=None) -> None:
         fb = f"{fast['fwd_bwd_ms']:,.2f} ({fast['fwd_bwd_min_ms']:,.2f})"
         print(f"| {name} | {fb} | {TARGET_MS[name]:,.0f} | {act} | {pl_ms} | {ratio} | {pl_act} | {mem} |")
     if side_by_side:
-        print(f"\n| case | {a.baseline} fwd+bwd 192, ms: median (range) | this tree: median (range) | ratio |")
-        print("|---|---|---|---|")
+        print(f"\n| case | {a.baseline} fwd+bwd 192, ms: median of rounds (range); best | this tree: "
+              "median (range); best | ratio of medians | ratio of bests |")
+        print("|---|---|---|---|---|")
         for name, runs in side_by_side:
-            med = {k: statistics.median(v) for k, v in runs.items()}
-            cells = [f"{med[k]:,.2f} ({min(v):,.2f}-{max(v):,.2f})" for k, v in runs.items()]
-            print(f"| {name} | {cells[0]} | {cells[1]} | {med['this'] / med['baseline']:.2f} |")
+            meds = {k: [r["fwd_bwd_ms"] for r in v] for k, v in runs.items()}
+            best = {k: min(r["fwd_bwd_min_ms"] for r in v) for k, v in runs.items()}
+            med = {k: statistics.median(v) for k, v in meds.items()}
+            cells = [f"{med[k]:,.2f} ({min(v):,.2f}-{max(v):,.2f}); {best[k]:,.2f}" for k, v in meds.items()]
+            print(f"| {name} | {cells[0]} | {cells[1]} | {med['this'] / med['baseline']:.2f} "
+                  f"| {best['this'] / best['baseline']:.2f} |")
 
 
 def _extract(revision: str) -> tempfile.TemporaryDirectory:
