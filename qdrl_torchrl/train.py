@@ -111,7 +111,7 @@ def prepare_run_dir(cfg: DictConfig) -> tuple[Path, int, DictConfig]:
 
 def check_resources(config) -> None:
     """What must hold before a run dir is made: the device, the output folder, the memory."""
-    from qdrl_torchrl.models.factory import default_n_qubits
+    from qdrl_torchrl.models import make_circuit
     from qdrl_torchrl.training import run_dir as rd
     from qdrl_torchrl.training.environments import make_gym_env
 
@@ -125,7 +125,14 @@ def check_resources(config) -> None:
                            progress_margin=world.progress_margin)
     n_features, n_actions = gym_env.observation_space.shape[-1], int(gym_env.action_space.n)
     gym_env.close()
-    n_qubits = None if arch == "nn" else default_n_qubits(arch, n_features)
+    n_qubits = None
+    if arch != "nn":  # the circuit for this world (its sizes are known only now)
+        circuit = arch if config.circuit is None else dataclasses.asdict(config.circuit)
+        try:
+            n_qubits = make_circuit(circuit, n_features, n_actions, layers=config.layers,
+                                    readout=config.arch.readout).n_qubits
+        except ValueError as exc:
+            raise ConfigError(f"arch={arch} on env={world.name}: {exc}") from None
     params, needed = rd.memory_estimate(
         arch=arch, n_features=n_features, n_actions=n_actions, units=config.units, n_qubits=n_qubits,
         layers=config.layers, batch_size=config.algo.batch_size, buffer_size=config.algo.buffer_size)

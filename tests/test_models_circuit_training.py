@@ -95,3 +95,12 @@ def test_pqc1_alias_and_generic_pqc_compose_to_the_same_network(conf_dir):
 def test_bad_circuit_configs_are_named(conf_dir, overrides, message):
     with pytest.raises(ConfigError, match=message):
         to_config(compose_in(conf_dir, *overrides))
+
+
+def test_a_circuit_that_does_not_fit_the_world_writes_no_run_dir(conf_dir, tmp_path):
+    """Qubit 5 on a 3-feature world (3 qubits): refused in one line before a run dir is made."""
+    cfg = compose_in(conf_dir, "arch=pqc", "circuit.entangler=[[cz,0,5]]", "env=3x3", "seed=1",
+                     f"out_dir={tmp_path}", "progress=false")
+    with pytest.raises(ConfigError, match=r"arch=pqc on env=3x3: entangler: expected"):
+        run(cfg)
+    assert list(tmp_path.iterdir()) == []
