@@ -23,8 +23,8 @@ from hydra.core.config_store import ConfigStore
 from omegaconf import MISSING, DictConfig, OmegaConf
 
 from qdrl_torchrl.models.circuits import CircuitFields
+from qdrl_torchrl.resources import CONF_DIR
 
-CONF_DIR = Path(__file__).resolve().parent.parent / "conf"
 MAX_LAYERS = 200
 
 
