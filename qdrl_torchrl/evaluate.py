@@ -1,8 +1,9 @@
 """Evaluate a run's checkpoint with the greedy policy: ``python -m qdrl_torchrl.evaluate run_dir=...``.
 
-Options (``key=value``): ``run_dir`` (required), ``episodes`` (default: the run's protocol),
-``seed`` (evaluation seed, default 0), ``out`` (a PNG of one greedy trajectory; Turtlebot
-worlds only). Prints the mean and std of the total reward and how many episodes reached the goal.
+Prints the mean and std of the total reward and how many episodes reached the goal; with
+``out=`` it also draws one greedy episode (``.png``: the trajectory on the world's map, Turtlebot
+worlds only; ``.gif``: an animation of the env's rendered frames). Options (``--help``):
+``run_dir`` (required), ``episodes``, ``seed``, ``out``, each as ``key=value`` or ``--key value``.
 """
 
 from __future__ import annotations
@@ -13,60 +14,62 @@ from pathlib import Path
 import torch
 from tensordict import TensorDict
 
+from qdrl_torchrl.cli import Parser, positive_int
 from qdrl_torchrl.config import ConfigError, load_run_config
 
-KEYS = ("run_dir", "episodes", "seed", "out")
+OUT_SUFFIXES = (".png", ".gif")
 
 
-def parse_args(argv: list[str]) -> dict:
-    opts = {}
-    for arg in argv:
-        key, sep, value = arg.partition("=")
-        if not sep or key not in KEYS:
-            raise ConfigError(f"unknown argument {arg!r}; expected key=value with key one of {', '.join(KEYS)}")
-        opts[key] = value
-    if "run_dir" not in opts:
-        raise ConfigError("missing run_dir=...; expected the directory of a run (it holds checkpoint.pt)")
-    run_dir = Path(opts["run_dir"])
-    if not (run_dir / "checkpoint.pt").is_file() or not (run_dir / "config.yaml").is_file():
-        raise ConfigError(f"run_dir={run_dir} holds no checkpoint.pt and config.yaml; expected a run directory")
-    for key in ("episodes", "seed"):
-        if key in opts:
-            try:
-                opts[key] = int(opts[key])
-            except ValueError:
-                raise ConfigError(f"{key}={opts[key]} is not allowed; expected an integer") from None
-    return opts
+def parse_args(argv: list[str] | None = None):
+    parser = Parser(prog="python -m qdrl_torchrl.evaluate",
+                    description="Score a trained run's checkpoint with the greedy policy.")
+    parser.add_argument("--run-dir", required=True, type=Path,
+                        help="the run directory (holds checkpoint.pt and config.yaml)")
+    parser.add_argument("--episodes", type=positive_int, default=None,
+                        help="evaluation episodes (default: the run's evaluation protocol)")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the evaluation episodes (default 0)")
+    parser.add_argument("--out", type=Path, default=None,
+                        help="also draw one greedy episode: .png (trajectory) or .gif (animation)")
+    args = parser.parse_args(argv)
+    if not (args.run_dir / "checkpoint.pt").is_file() or not (args.run_dir / "config.yaml").is_file():
+        parser.error(f"run_dir={args.run_dir} holds no checkpoint.pt and config.yaml; expected a run directory")
+    if args.out is not None and args.out.suffix.lower() not in OUT_SUFFIXES:
+        parser.error(f"out={args.out}: expected a file ending in {' or '.join(OUT_SUFFIXES)}")
+    return args
 
 
-def greedy_actions(actor, env, seed: int, max_steps: int) -> list[int]:
-    """One greedy episode in a plain gymnasium env, from ``reset(seed=seed)``."""
+def greedy_episode(actor, env, seed: int, max_steps: int, frames: bool = False):
+    """One greedy episode in a plain gymnasium env, from ``reset(seed=seed)``.
+
+    Returns ``(actions, images)``: the actions taken and, when ``frames``, the env's
+    ``render()`` image after the reset and after every step (else an empty list).
+    """
     obs, _ = env.reset(seed=seed)
-    actions = []
+    actions, images = [], [env.render()] if frames else []
     with torch.no_grad():
         for _ in range(max_steps):
             td = actor(TensorDict({"observation": torch.as_tensor(obs)}, batch_size=[]))
             action = int(td["action"])
             actions.append(action)
             obs, _, terminated, truncated, _ = env.step(action)
+            if frames:
+                images.append(env.render())
             if terminated or truncated:
                 break
-    return actions
+    return actions, images
 
 
 def main(argv: list[str] | None = None) -> dict:
+    args = parse_args(argv)
+    from qdrl_torchrl.quiet import quiet_torchrl
     from qdrl_torchrl.train import torch_threads_of
     from qdrl_torchrl.training.checkpoint import load_checked
     from qdrl_torchrl.training.environments import make_env, make_eval_env, make_gym_env
     from qdrl_torchrl.training.evaluation import eval_mode, evaluate
     from qdrl_torchrl.training.loop import build_agent, world_is_static
 
-    try:
-        opts = parse_args(sys.argv[1:] if argv is None else argv)
-    except ConfigError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        sys.exit(2)
-    run_dir = Path(opts["run_dir"])
+    quiet_torchrl()
+    run_dir = args.run_dir
     try:
         cfg = load_run_config(run_dir / "config.yaml")
     except ConfigError as exc:
@@ -74,6 +77,10 @@ def main(argv: list[str] | None = None) -> dict:
         sys.exit(2)
     torch.set_num_threads(torch_threads_of(cfg))
     world = cfg.env
+    if args.out is not None and args.out.suffix.lower() == ".png" and world.kind != "turtlebot":
+        print(f"error: out={args.out}: a .png trajectory draws Turtlebot worlds only; expected a .gif",
+              file=sys.stderr)
+        sys.exit(2)
     env = make_env(world.kind, world.gym_id, max_episode_steps=world.max_episode_steps,
                    progress_margin=world.progress_margin)
     agent = build_agent(cfg, env)
@@ -83,27 +90,32 @@ def main(argv: list[str] | None = None) -> dict:
     except ConfigError as exc:
         print(f"error: {exc}", file=sys.stderr)
         sys.exit(2)
-    episodes = opts.get("episodes", cfg.eval.episodes)
+    episodes = args.episodes or cfg.eval.episodes
     mode = eval_mode(world.kind, world_is_static(world))
     eval_env = make_eval_env(world.kind, world.gym_id, n_envs=1 if mode == "single-deterministic" else episodes,
                              max_episode_steps=world.max_episode_steps, progress_margin=world.progress_margin)
     result = evaluate(eval_env, agent.actor, n_episodes=episodes, max_steps=world.max_episode_steps, mode=mode,
-                      seed=opts.get("seed", 0))
+                      seed=args.seed)
     eval_env.close()
     print(f"{run_dir.name}: greedy reward {result.reward_mean:.3f} +- {result.reward_std:.3f} over {episodes} "
           f"episodes ({mode}); goal reached in {result.goals:.0f}; mean length {result.length_mean:.1f}")
-    if "out" in opts:
-        if world.kind != "turtlebot":
-            print("error: out= draws Turtlebot worlds only", file=sys.stderr)
-            sys.exit(2)
-        from qdrl_torchrl.envs.render import draw
+    if args.out is not None:
+        from qdrl_torchrl.envs.render import draw, write_animation
 
+        animate = args.out.suffix.lower() == ".gif"
         gym_env = make_gym_env(world.kind, world.gym_id, max_episode_steps=world.max_episode_steps,
-                               progress_margin=world.progress_margin)
-        actions = greedy_actions(agent.actor, gym_env, opts.get("seed", 0), world.max_episode_steps)
-        gym_env.close()
-        draw(cfg.env.name, opts["out"], actions, seed=opts.get("seed", 0))
-        print(f"trajectory of {len(actions)} actions written to {opts['out']}")
+                               progress_margin=world.progress_margin, render_mode="rgb_array" if animate else None)
+        try:
+            actions, images = greedy_episode(agent.actor, gym_env, args.seed, world.max_episode_steps,
+                                             frames=animate)
+        finally:
+            gym_env.close()
+        if animate:
+            write_animation(images, args.out, fps=gym_env.metadata.get("render_fps") or 4)
+            print(f"animation of {len(actions)} actions ({len(images)} frames) written to {args.out}")
+        else:
+            draw(world.name, args.out, actions, seed=args.seed)
+            print(f"trajectory of {len(actions)} actions written to {args.out}")
     return {"reward_mean": result.reward_mean, "reward_std": result.reward_std, "goals": result.goals}
 
 

@@ -20,6 +20,7 @@ import torch
 from omegaconf import DictConfig, OmegaConf
 
 from qdrl_torchrl.config import CONF_DIR, Config, ConfigError, check_overrides, to_config
+from qdrl_torchrl.quiet import quiet_torchrl
 
 # Keys that do not change what a run computes: a resumed run may differ in them.
 VOLATILE_KEYS = ("progress", "out_dir", "run_dir", "torch_threads")
@@ -204,6 +205,7 @@ def run(cfg: DictConfig) -> dict | None:
 
 @hydra.main(version_base="1.3", config_path=str(CONF_DIR), config_name="config")
 def hydra_main(cfg: DictConfig) -> None:
+    quiet_torchrl()
     try:
         run(cfg)
     except ConfigError as exc:

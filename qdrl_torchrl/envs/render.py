@@ -6,14 +6,16 @@ Command line (headless: pybullet's TinyRenderer in DIRECT mode, matplotlib's Agg
     python -m qdrl_torchrl.envs.render env=3x3 out=3x3.png actions=0,0,0,2,0,0,2,0,0
     python -m qdrl_torchrl.envs.render env=dynamic out=dyn.png seed=0 width=640
 
-Options: ``env`` (world name, required), ``out`` (PNG path, required), ``actions`` (comma-separated
-0/1/2, played from ``reset(seed=seed)``; the picture shows the last pose), ``seed`` (0),
-``width`` (pixels, 480), ``title`` (default: world name, actions and return).
+Options (``--help``; each as ``key=value`` or ``--key value``): ``env`` (world name, required),
+``out`` (PNG path, required), ``actions`` (comma-separated 0/1/2, played from
+``reset(seed=seed)``; the picture shows the last pose), ``seed`` (0), ``width`` (pixels, 480),
+``title`` (default: world name, actions and return). :func:`write_animation` turns a list of
+rendered frames into a GIF (``python -m qdrl_torchrl.evaluate ... out=episode.gif``).
 """
 
 from __future__ import annotations
 
-import sys
+import argparse
 from pathlib import Path
 
 import numpy as np
@@ -76,43 +78,43 @@ def draw(world: str, out: str | Path, actions=(), seed: int = 0, width: int = 48
     return img
 
 
-def _parse(argv: list[str]) -> dict[str, str]:
-    opts = {}
-    for arg in argv:
-        if "=" not in arg:
-            raise SystemExit(
-                f"bad argument {arg!r}; expected key=value (env=, out=, actions=, ...)"
-            )
-        k, v = arg.split("=", 1)
-        opts[k] = v
-    allowed = {"env", "out", "actions", "seed", "width", "title"}
-    unknown = set(opts) - allowed
-    if unknown:
-        raise SystemExit(f"unknown option(s) {sorted(unknown)}; expected {sorted(allowed)}")
-    if "env" not in opts or "out" not in opts:
-        raise SystemExit(
-            "usage: python -m qdrl_torchrl.envs.render env=5x5 out=5x5.png [actions=0,2,...]"
-        )
-    if opts["env"] not in WORLDS:
-        raise SystemExit(f"unknown world {opts['env']!r}; expected one of {', '.join(WORLDS)}")
-    return opts
+def write_animation(frames, out: str | Path, fps: float = 2.0) -> None:
+    """Write ``frames`` (a list of (H, W, 3) uint8 images) to the animated GIF ``out``, looping."""
+    from PIL import Image
+
+    if not frames:
+        raise ValueError("no frames to animate; expected at least one image")
+    images = [Image.fromarray(np.asarray(f, dtype=np.uint8)) for f in frames]
+    images[0].save(out, save_all=True, append_images=images[1:], duration=int(1000 / fps), loop=0)
+
+
+def _actions(text: str) -> list[int]:
+    actions = [a.strip() for a in text.split(",") if a.strip()]
+    bad = [a for a in actions if a not in ("0", "1", "2")]
+    if bad:
+        raise argparse.ArgumentTypeError(f"expected 0 (forward), 1 (right), 2 (left); got {', '.join(bad)}")
+    return [int(a) for a in actions]
+
+
+def parse_args(argv: list[str] | None = None):
+    from qdrl_torchrl.cli import Parser, positive_int
+
+    parser = Parser(prog="python -m qdrl_torchrl.envs.render",
+                    description="Draw a Turtlebot world from above, optionally after a list of actions.")
+    parser.add_argument("--env", required=True, choices=list(WORLDS), help="the world")
+    parser.add_argument("--out", required=True, help="the PNG file to write")
+    parser.add_argument("--actions", type=_actions, default=[],
+                        help="comma-separated actions played from the reset: 0 forward, 1 right, 2 left")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the reset (default 0)")
+    parser.add_argument("--width", type=positive_int, default=480, help="image width in pixels (default 480)")
+    parser.add_argument("--title", default=None, help="title (default: world, actions and return)")
+    return parser.parse_args(argv)
 
 
 def main(argv: list[str] | None = None) -> None:
-    opts = _parse(sys.argv[1:] if argv is None else argv)
-    actions = [int(a) for a in opts.get("actions", "").split(",") if a.strip()]
-    bad = [a for a in actions if a not in (0, 1, 2)]
-    if bad:
-        raise SystemExit(f"invalid action(s) {bad}; expected 0 (forward), 1 (right), 2 (left)")
-    draw(
-        opts["env"],
-        opts["out"],
-        actions,
-        seed=int(opts.get("seed", 0)),
-        width=int(opts.get("width", 480)),
-        title=opts.get("title"),
-    )
-    print(f"wrote {opts['out']}")
+    args = parse_args(argv)
+    draw(args.env, args.out, args.actions, seed=args.seed, width=args.width, title=args.title)
+    print(f"wrote {args.out}")
 
 
 if __name__ == "__main__":
