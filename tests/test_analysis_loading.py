@@ -12,7 +12,7 @@ from qdrl_torchrl.analysis import (
     load_sweep,
     parse_run_name,
     read_scalar_csv,
-    read_scalars,
+    read_run_scalars,
     size_label,
 )
 
@@ -30,7 +30,8 @@ def sweep(tmp_path_factory):
 def test_read_scalar_csv_headerless_dedup_and_exponents(tmp_path):
     p = tmp_path / "x.csv"
     p.write_text("0,1\n100,2\n200,1e-05\n100,3.5\n300,10.5\n300,")  # resumed + cut-off last line
-    s = read_scalar_csv(p)
+    with pytest.warns(UserWarning, match="cut-short"):
+        s = read_scalar_csv(p)
     assert list(s.index) == [0, 100, 200, 300]
     assert s[100] == 3.5  # last occurrence kept
     assert s[200] == pytest.approx(1e-05)
@@ -129,11 +130,11 @@ def test_run_with_only_config_is_broken(tmp_path):
     assert "never started" in reasons and "config.yaml does not parse" in reasons
 
 
-def test_read_scalars_names(sweep):
+def test_read_run_scalars_names(sweep):
     d = next(p for p in find_run_dirs(sweep) if p.name == "3x3-nn-16x8-seed0")
-    names = set(read_scalars(d))
+    names = set(read_run_scalars(d))
     assert {"eval/reward_mean", "eval/goals", "time/wall_s", "train/loss"} <= names
-    assert read_scalars(d)["train/loss"].iloc[0] == pytest.approx(1e-05)
+    assert read_run_scalars(d)["train/loss"].iloc[0] == pytest.approx(1e-05)
 
 
 def test_wall_clock_interpolated_and_phase_s_from_summary(tmp_path):

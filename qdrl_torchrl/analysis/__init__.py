@@ -17,7 +17,7 @@ from .loading import (
     notebook_sweep_root,
     parse_run_name,
     read_scalar_csv,
-    read_scalars,
+    read_run_scalars,
     size_label,
 )
 from .statistics import (
@@ -44,7 +44,7 @@ from .tables import (
 
 __all__ = [
     "EVAL_COLUMNS", "RUN_COLUMNS", "SweepData", "find_run_dirs", "load_run", "load_sweep",
-    "notebook_sweep_root", "parse_run_name", "read_scalar_csv", "read_scalars", "size_label",
+    "notebook_sweep_root", "parse_run_name", "read_scalar_csv", "read_run_scalars", "size_label",
     "best_configurations", "carry_forward", "curve_band", "dynamic_statistics", "mean_ci",
     "scaling_statistics", "step_statistics", "t_quantile", "wallclock_statistics",
     "Table", "dyn_stats_comparison_table", "dyn_stats_table", "results_comparison_table",

@@ -12,8 +12,8 @@ search does not descend into a run directory once found.
 * ``skipped``: one row per run directory left out, with the reason.
 
 A run is *complete* when it has a parseable ``summary.json``; a run with scalars but no summary is
-*incomplete* (still running, crashed or killed); one whose JSON/YAML files do not parse is
-*broken*. By default only complete runs are kept (the statistics need ``summary.json``);
+*incomplete* (still running, crashed or killed); one whose JSON/YAML files do not parse, or hold
+a field of the wrong type, is *broken*. By default only complete runs are kept (the statistics need ``summary.json``);
 ``include_incomplete=True`` keeps incomplete runs too (their step statistics are NaN, their eval
 curves are kept), with a ``status`` column telling them apart.
 
@@ -37,6 +37,8 @@ import numpy as np
 import pandas as pd
 import yaml
 
+from qdrl_torchrl.training.scalars import read_scalars
+
 __all__ = [
     "notebook_sweep_root",
     "RUN_COLUMNS",
@@ -46,7 +48,7 @@ __all__ = [
     "parse_run_name",
     "size_label",
     "read_scalar_csv",
-    "read_scalars",
+    "read_run_scalars",
     "load_run",
     "load_sweep",
 ]
@@ -213,36 +215,18 @@ def _isnan(x: Any) -> bool:
 
 
 def read_scalar_csv(path: str | Path) -> pd.Series:
-    """One TorchRL CSVLogger file (headerless ``step,value`` lines) as a float Series by step.
+    """One TorchRL CSVLogger file as a float Series by step (:func:`~qdrl_torchrl.training.scalars.read_scalars`).
 
     Duplicate steps (a resumed run) keep their last occurrence; the result is sorted by step.
-    Unparseable lines (a line cut short by a crash) are dropped.
+    A cut-short last line or a malformed line is dropped with a warning.
     """
     path = Path(path)
-    steps: list[int] = []
-    values: list[float] = []
-    try:
-        text = path.read_text(errors="replace")
-    except OSError:
-        text = ""
-    for line in text.splitlines():  # plain parsing: ~10x faster than read_csv on small files
-        parts = line.split(",")
-        if len(parts) < 2:
-            continue
-        try:
-            st, v = int(float(parts[0])), float(parts[1])
-        except ValueError:
-            continue
-        steps.append(st)
-        values.append(v)
-    s = pd.Series(np.asarray(values, dtype=float), index=np.asarray(steps, dtype=np.int64))
-    s = s[~s.index.duplicated(keep="last")].sort_index()
-    s.index.name = "step"
-    s.name = path.stem
-    return s
+    df = read_scalars(path)
+    s = pd.Series(df["value"].to_numpy(), index=pd.Index(df["step"].to_numpy(), name="step"), name=path.stem)
+    return s[~s.index.duplicated(keep="last")].sort_index()
 
 
-def read_scalars(run_dir: str | Path) -> dict[str, pd.Series]:
+def read_run_scalars(run_dir: str | Path) -> dict[str, pd.Series]:
     """All scalars of a run: ``{"eval/reward_mean": Series, ...}`` (names relative to ``scalars/``)."""
     base = Path(run_dir) / "scalars"
     out: dict[str, pd.Series] = {}
@@ -287,6 +271,47 @@ def _read_yaml(path: Path) -> dict | None:
     return d
 
 
+def _is_number(x: Any) -> bool:
+    return isinstance(x, (int, float)) and not isinstance(x, bool)
+
+
+def _is_int(x: Any) -> bool:
+    return isinstance(x, int) and not isinstance(x, bool)
+
+
+_TYPES = {  # name -> (test, what is expected); None is always allowed (the field is optional)
+    "str": (lambda x: isinstance(x, str), "a string"),
+    "int": (_is_int, "an integer"),
+    "number": (_is_number, "a number"),
+    "bool": (lambda x: isinstance(x, bool), "true or false"),
+    "units": (lambda x: isinstance(x, list) and bool(x) and all(_is_int(u) for u in x), "a list of integers"),
+    "dict": (lambda x: isinstance(x, dict), "a mapping"),
+}
+# The fields the loader reads, with the type each must have when present.
+_SUMMARY_TYPES = {
+    "arch": "str", "env": "str", "size": "str", "layers": "int", "units": "units", "seed": "int",
+    "params": "int", "solved": "bool", "steps_to_solve": "number", "best_eval_reward": "number",
+    "best_eval_iteration": "number", "best_eval_goals": "number", "final_eval_reward": "number",
+    "iterations": "number", "max_iterations": "int", "wall_time_s": "number", "phase_s": "dict",
+    "eval_mode": "str",
+}
+_CONFIG_TYPES = {
+    "arch.name": "str", "env.name": "str", "layers": "int", "units": "units", "seed": "int",
+    "max_iterations": "int", "env.max_iterations": "int", "env.solved_threshold": "number",
+    "env.eval_every": "int", "env.eval_episodes": "int",
+}
+_META_TYPES = {"seed": "int", "versions": "dict", "eval_mode": "str", "started": "str"}
+
+
+def _check_types(d: dict | None, types: dict[str, str], filename: str) -> None:
+    """Raise :class:`_Broken` naming the first field of ``d`` whose value has the wrong type."""
+    for key, kind in types.items():
+        value = _get(d, key)
+        test, expected = _TYPES[kind]
+        if value is not None and not test(value):
+            raise _Broken(f"{filename}: {key} = {value!r}; expected {expected}")
+
+
 def _get(d: dict | None, dotted: str, default: Any = None) -> Any:
     cur: Any = d
     for k in dotted.split("."):
@@ -321,7 +346,8 @@ def load_run(run_dir: str | Path, root: str | Path | None = None) -> tuple[dict,
     """Read one run directory: (run row as a dict with :data:`RUN_COLUMNS`, evals DataFrame).
 
     Raises ``ValueError`` with the reason when the directory is broken (an unparseable
-    ``summary.json``/``meta.json``/``config.yaml``) or holds nothing usable.
+    ``summary.json``/``meta.json``/``config.yaml``, or a field in them of the wrong type, such as
+    ``"units": 5`` or ``"solved": "yes"``) or holds nothing usable.
     """
     run_dir = Path(run_dir)
     root = Path(root) if root is not None else run_dir.parent
@@ -329,6 +355,9 @@ def load_run(run_dir: str | Path, root: str | Path | None = None) -> tuple[dict,
         summary = _read_json(run_dir / "summary.json")
         meta = _read_json(run_dir / "meta.json")
         cfg = _read_yaml(run_dir / "config.yaml")
+        _check_types(summary, _SUMMARY_TYPES, "summary.json")
+        _check_types(meta, _META_TYPES, "meta.json")
+        _check_types(cfg, _CONFIG_TYPES, "config.yaml")
     except _Broken as e:
         raise ValueError(str(e)) from None
     sc_dir = run_dir / "scalars"
@@ -361,7 +390,7 @@ def load_run(run_dir: str | Path, root: str | Path | None = None) -> tuple[dict,
     def per_1k(total: float) -> float:
         return total / iterations * 1000.0 if iterations and iterations > 0 and not math.isnan(total) else math.nan
 
-    env_s, learn_s, eval_s = (_tail_value(sc_dir / f"time/{n}_s.csv") for n in ("env", "learn", "eval"))
+    env_s, learn_s, eval_s = (_last_value(sc_dir / f"time/{n}_s.csv") for n in ("env", "learn", "eval"))
     phase = s.get("phase_s") if isinstance(s.get("phase_s"), dict) else {}
     if phase:  # the summary's final per-phase seconds, when it has them, beat the last logged ones
         env_s, learn_s, eval_s = (_num(phase.get(n, v)) for n, v in
@@ -422,27 +451,10 @@ def load_run(run_dir: str | Path, root: str | Path | None = None) -> tuple[dict,
     return row, evals[EVAL_COLUMNS]
 
 
-def _tail_value(path: Path) -> float:
-    """Value on the last well-formed line of a (possibly long) scalar CSV; NaN if none.
-
-    Reads only the file's end: per-iteration timers can hold max_iterations lines."""
-    try:
-        with open(path, "rb") as f:
-            f.seek(0, 2)
-            size = f.tell()
-            f.seek(max(0, size - 4096))
-            lines = f.read().decode("utf-8", "replace").splitlines()
-    except OSError:
-        return math.nan
-    for line in reversed(lines):
-        parts = line.strip().split(",")
-        if len(parts) >= 2:
-            try:
-                int(float(parts[0]))
-                return float(parts[1])
-            except ValueError:
-                continue
-    return math.nan
+def _last_value(path: Path) -> float:
+    """Value of a scalar's last logged point; NaN if the file is missing or empty."""
+    df = read_scalars(path)
+    return float(df["value"].iloc[-1]) if len(df) else math.nan
 
 
 def _evals_frame(scalars: dict[str, pd.Series], wall: pd.Series | None) -> pd.DataFrame:
