@@ -101,24 +101,9 @@ def test_t_quantiles():
     assert t_quantile(3) == pytest.approx(3.182446, abs=1e-5)
     assert t_quantile(19) == pytest.approx(2.093024, abs=1e-5)
     assert t_quantile(9) == pytest.approx(2.262157, abs=1e-5)
-    assert t_quantile(100) == pytest.approx(1.983972, abs=1e-4)
+    assert t_quantile(100) == pytest.approx(1.983972, abs=1e-5)
+    assert t_quantile(5, 0.9) == pytest.approx(2.015048, abs=1e-5)
     assert math.isnan(t_quantile(0))
-
-
-def test_t_quantile_fallback_without_scipy(monkeypatch):
-    import builtins
-
-    real = builtins.__import__
-
-    def no_scipy(name, *a, **k):
-        if name.startswith("scipy"):
-            raise ImportError(name)
-        return real(name, *a, **k)
-
-    monkeypatch.setattr(builtins, "__import__", no_scipy)
-    assert st_mod.t_quantile(3) == pytest.approx(3.182446, abs=1e-6)
-    assert st_mod.t_quantile(45) == pytest.approx(2.014103, abs=1e-4)
-    assert st_mod.t_quantile(5, 0.9) == pytest.approx(2.015048, abs=2e-2)
 
 
 def test_mean_ci_by_hand():

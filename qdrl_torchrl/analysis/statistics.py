@@ -22,6 +22,7 @@ from collections.abc import Sequence
 
 import numpy as np
 import pandas as pd
+from scipy import stats
 
 from .loading import ARCH_LABELS, ARCH_ORDER, ENV_ORDER, STATIC_ENVS
 from .paper_results import SCALING_CONFIGS
@@ -42,61 +43,15 @@ __all__ = [
 
 CONFIG_KEYS = ["env", "arch", "size_label"]
 
-# Two-sided 95 % Student-t quantiles t_{0.975, df}, df = 1..30 (standard tables).
-_T975 = [
-    12.706205, 4.302653, 3.182446, 2.776445, 2.570582, 2.446912, 2.364624, 2.306004, 2.262157,
-    2.228139, 2.200985, 2.178813, 2.160369, 2.144787, 2.131450, 2.119905, 2.109816, 2.100922,
-    2.093024, 2.085963, 2.079614, 2.073873, 2.068658, 2.063899, 2.059539, 2.055529, 2.051831,
-    2.048407, 2.045230, 2.042272,
-]
-
-
-def _norm_ppf(p: float) -> float:
-    """Standard normal quantile (Acklam's rational approximation, |error| < 1.2e-9)."""
-    a = [-3.969683028665376e01, 2.209460984245205e02, -2.759285104469687e02,
-         1.383577518672690e02, -3.066479806614716e01, 2.506628277459239e00]
-    b = [-5.447609879822406e01, 1.615858368580409e02, -1.556989798598866e02,
-         6.680131188771972e01, -1.328068155288572e01]
-    c = [-7.784894002430293e-03, -3.223964580411365e-01, -2.400758277161838e00,
-         -2.549732539343734e00, 4.374664141464968e00, 2.938163982698783e00]
-    d = [7.784695709041462e-03, 3.224671290700398e-01, 2.445134137142996e00, 3.754408661907416e00]
-    if p < 0.02425:
-        q = math.sqrt(-2 * math.log(p))
-        return (((((c[0] * q + c[1]) * q + c[2]) * q + c[3]) * q + c[4]) * q + c[5]) / (
-            (((d[0] * q + d[1]) * q + d[2]) * q + d[3]) * q + 1)
-    if p > 1 - 0.02425:
-        return -_norm_ppf(1 - p)
-    q = p - 0.5
-    r = q * q
-    return (((((a[0] * r + a[1]) * r + a[2]) * r + a[3]) * r + a[4]) * r + a[5]) * q / (
-        ((((b[0] * r + b[1]) * r + b[2]) * r + b[3]) * r + b[4]) * r + 1)
-
-
 def t_quantile(df: float, confidence: float = 0.95) -> float:
-    """Two-sided Student-t critical value t_{(1+confidence)/2, df}.
-
-    Uses scipy when installed; otherwise an exact table for 95 % and df <= 30 and the
-    Cornish-Fisher expansion (error < 1e-4 for df > 30, < 1e-2 for df >= 3) elsewhere.
+    """Two-sided Student-t critical value t_{(1+confidence)/2, df} (scipy's ``stats.t.ppf``); NaN if df < 1.
 
     >>> round(t_quantile(19), 4)
     2.093
     """
     if df < 1:
         return math.nan
-    try:  # pragma: no cover - depends on the environment
-        from scipy import stats as _st
-
-        return float(_st.t.ppf(0.5 + confidence / 2, df))
-    except ImportError:
-        pass
-    if abs(confidence - 0.95) < 1e-12 and df <= 30 and float(df).is_integer():
-        return _T975[int(df) - 1]
-    z = _norm_ppf(0.5 + confidence / 2)
-    g1 = (z**3 + z) / 4
-    g2 = (5 * z**5 + 16 * z**3 + 3 * z) / 96
-    g3 = (3 * z**7 + 19 * z**5 + 17 * z**3 - 15 * z) / 384
-    g4 = (79 * z**9 + 776 * z**7 + 1482 * z**5 - 1920 * z**3 - 945 * z) / 92160
-    return z + g1 / df + g2 / df**2 + g3 / df**3 + g4 / df**4
+    return float(stats.t.ppf(0.5 + confidence / 2, df))
 
 
 def mean_ci(values: Sequence[float] | np.ndarray, confidence: float = 0.95) -> tuple[float, float, float]:
