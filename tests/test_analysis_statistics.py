@@ -19,7 +19,6 @@ from qdrl_torchrl.analysis import (
     wallclock_statistics,
 )
 from qdrl_torchrl.analysis import paper_results as paper
-from qdrl_torchrl.analysis import statistics as st_mod
 
 try:
     from analysis_fixtures import make_fixture_sweep
