@@ -1,21 +1,23 @@
-"""Command line: ``python -m qdrl_torchrl.analysis report <sweep_root> --out <dir>``.
+"""Command line: ``python -m qdrl_torchrl.analysis report <sweep_root> --out <dir>``, ``... summary
+<sweep_root>`` and ``... plot <run_dir>`` (redraws the run's ``curve.png``); ``--help`` on each.
 
 Exit status: 0 on success, 1 when the sweep root holds no usable run or does not exist (a
 one-line message on stderr, no traceback), 2 on bad arguments.
 """
 from __future__ import annotations
 
-import argparse
 import sys
 
 import matplotlib
 
 matplotlib.use("Agg")  # headless: the CLI only writes files
 
+from qdrl_torchrl.cli import Parser  # noqa: E402
+
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m qdrl_torchrl.analysis",
-                                     description="Tables and figures of a qdrl_torchrl sweep, from its logs.")
+    parser = Parser(prog="python -m qdrl_torchrl.analysis",
+                    description="Tables and figures of a qdrl_torchrl sweep, from its logs.")
     sub = parser.add_subparsers(dest="command", required=True)
     rp = sub.add_parser("report", help="write every table (md + tex) and figure (png + pdf)")
     rp.add_argument("sweep_root", help="directory holding run directories at any depth")
@@ -24,7 +26,20 @@ def main(argv: list[str] | None = None) -> int:
                     help="keep runs without summary.json (curves only; no step statistics)")
     sp = sub.add_parser("summary", help="print how many runs load and why others were skipped")
     sp.add_argument("sweep_root")
+    pp = sub.add_parser("plot", help="draw a run's learning curve (default: <run_dir>/curve.png)")
+    pp.add_argument("run_dir", help="the run directory")
+    pp.add_argument("--out", default=None, help="the image to write (default <run_dir>/curve.png)")
     args = parser.parse_args(argv)
+
+    if args.command == "plot":
+        from .run_curve import save_run_curve
+
+        try:
+            print(f"wrote {save_run_curve(args.run_dir, args.out)}")
+        except (ValueError, OSError) as e:
+            print(f"error: {args.run_dir}: {e}", file=sys.stderr)
+            return 1
+        return 0
 
     from .loading import load_sweep
     from .report import EmptySweepError, build_report

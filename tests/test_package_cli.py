@@ -1,0 +1,61 @@
+"""Every command has --help and prints only its own lines: no pybullet banner, no TorchRL INFO
+line, no colour codes in a log file."""
+
+from __future__ import annotations
+
+import re
+
+import pytest
+
+from conftest import run_module
+
+NOISE = ("pybullet build time", "[torchrl][INFO]", "\x1b[")
+
+HELP = {
+    "qdrl_torchrl.evaluate": ["--run-dir RUN_DIR", "--episodes EPISODES", "--seed SEED", "--out OUT"],
+    "qdrl_torchrl.envs.render": ["--env {3x3,4x4,5x5,dynamic}", "--out OUT", "--actions ACTIONS", "--seed SEED",
+                                 "--width WIDTH", "--title TITLE"],
+    "qdrl_torchrl.analysis": ["report", "summary", "plot"],
+}
+
+
+@pytest.mark.parametrize("module", list(HELP))
+def test_help_lists_each_option_on_one_line(module, tmp_path):
+    proc = run_module(module, "--help", cwd=tmp_path, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    lines = proc.stdout.splitlines()
+    for option in HELP[module]:
+        (line,) = [ln for ln in lines if re.match(rf"\s+{re.escape(option)}\s", ln)]
+        assert len(line.split(option, 1)[1].strip()) > 5  # its help text follows on the same line
+    assert not any(n in proc.stdout + proc.stderr for n in NOISE)
+
+
+def test_render_accepts_both_spellings_and_is_quiet(tmp_path):
+    for i, args in enumerate((["env=3x3", "out=a.png", "actions=0,0,2", "width=96"],
+                              ["--env", "3x3", "--out", "b.png", "--actions", "0,0,2", "--width", "96"])):
+        proc = run_module("qdrl_torchrl.envs.render", *args, cwd=tmp_path, timeout=120)
+        assert proc.returncode == 0, proc.stderr
+        assert proc.stdout == f"wrote {'ab'[i]}.png\n" and proc.stderr == ""
+    assert (tmp_path / "a.png").read_bytes() == (tmp_path / "b.png").read_bytes()
+
+
+@pytest.mark.parametrize("args, message", [
+    (["env=9x9", "out=a.png"], "argument --env: invalid choice: '9x9'"),
+    (["env=3x3", "out=a.png", "actions=0,7"], "expected 0 (forward), 1 (right), 2 (left); got 7"),
+    (["env=3x3"], "the following arguments are required: --out"),
+    (["env=3x3", "out=a.png", "colour=red"], "unrecognized arguments: colour=red"),
+])
+def test_render_bad_input_is_one_line(tmp_path, args, message):
+    proc = run_module("qdrl_torchrl.envs.render", *args, cwd=tmp_path, timeout=120)
+    assert proc.returncode == 2 and message in proc.stderr
+    assert len(proc.stderr.strip().splitlines()) == 1, proc.stderr
+
+
+def test_training_output_holds_no_library_noise(tmp_path):
+    proc = run_module("qdrl_torchrl.train", "env=3x3", "arch=nn", "units=[8,8]", "seed=0", "max_iterations=80",
+                      "init_random_frames=64", "env.eval_every=40", "progress=false", f"out_dir={tmp_path}",
+                      cwd=tmp_path, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    out = proc.stdout + proc.stderr
+    assert "done: " in proc.stdout
+    assert not [n for n in NOISE if n in out], out
