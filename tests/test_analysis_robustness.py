@@ -101,3 +101,18 @@ def test_eval_curve_of_a_killed_run_ends_at_its_last_complete_line(tmp_path):
         data = load_sweep(tmp_path, include_incomplete=True)
     ev = data.evals[data.evals["seed"] == 0]
     assert ev["step"].tolist() == [0, 1000, 2000] and ev["reward_mean"].tolist() == [-2, 5, 11]
+
+
+def test_allowed_values_come_from_the_registries():
+    from qdrl_torchrl.analysis.figures import ARCH_COLORS
+    from qdrl_torchrl.analysis.loading import ARCH_LABELS, ARCH_ORDER, ENV_ORDER, STATIC_ENVS, env_rank
+    from qdrl_torchrl.envs.worlds import WORLDS
+    from qdrl_torchrl.models.factory import ARCHS
+
+    assert set(ARCH_ORDER) == set(ARCHS)  # the arch config group and the model factory agree
+    assert ARCH_LABELS == {"nn": "NN", "pqc1": "PQC-1", "pqc3": "PQC-3"}
+    assert set(ARCH_COLORS) == set(ARCH_ORDER) and len(set(ARCH_COLORS.values())) == len(ARCH_ORDER)
+    assert ENV_ORDER == list(WORLDS)
+    assert STATIC_ENVS == [w for w in WORLDS if w != "dynamic"]
+    assert sorted(["cartpole", "dynamic", "frozenlake", "3x3"], key=env_rank) == [
+        "3x3", "dynamic", "cartpole", "frozenlake"]

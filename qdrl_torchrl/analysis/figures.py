@@ -27,7 +27,8 @@ from .statistics import best_configurations, curve_band, order_configs
 
 __all__ = ["plot_box", "plot_best", "plot_dynamic", "save_figure", "scale_negative", "ARCH_COLORS"]
 
-ARCH_COLORS = {"nn": "tab:blue", "pqc1": "tab:orange", "pqc3": "tab:green"}
+#: One colour of matplotlib's default cycle per architecture, in the architectures' order.
+ARCH_COLORS = {arch: f"C{i}" for i, arch in enumerate(ARCH_ORDER)}
 
 
 def scale_negative(y, factor: float = 0.1):

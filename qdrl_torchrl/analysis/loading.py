@@ -37,6 +37,8 @@ import numpy as np
 import pandas as pd
 import yaml
 
+from qdrl_torchrl.envs.worlds import WORLDS
+from qdrl_torchrl.resources import CONF_DIR
 from qdrl_torchrl.training.scalars import read_scalars
 
 __all__ = [
@@ -54,10 +56,27 @@ __all__ = [
 ]
 
 RUN_MARKERS = ("meta.json", "summary.json", "config.yaml")
-ARCH_LABELS = {"nn": "NN", "pqc1": "PQC-1", "pqc3": "PQC-3"}
-ARCH_ORDER = ["nn", "pqc1", "pqc3"]
-ENV_ORDER = ["3x3", "4x4", "5x5", "dynamic", "frozenlake", "cartpole"]
-STATIC_ENVS = ["3x3", "4x4", "5x5"]
+
+
+def arch_label(arch: str) -> str:
+    """The paper's name of an architecture: ``nn`` -> ``NN``, ``pqc1`` -> ``PQC-1``."""
+    return re.sub(r"^([A-Za-z]+)(\d+)$", r"\1-\2", str(arch)).upper()
+
+
+#: The architectures (the training configs' ``arch`` group, in its order) and their labels.
+ARCH_ORDER = sorted(p.stem for p in (CONF_DIR / "arch").glob("*.yaml"))
+ARCH_LABELS = {a: arch_label(a) for a in ARCH_ORDER}
+#: The Turtlebot worlds in their registry's order; other envs (the appendix baselines) sort after.
+ENV_ORDER = list(WORLDS)
+
+
+def env_rank(env: str) -> tuple[int, str]:
+    """Sort key of an env: the worlds in :data:`ENV_ORDER`, then the others by name."""
+    return (ENV_ORDER.index(env), "") if env in ENV_ORDER else (len(ENV_ORDER), str(env))
+
+
+#: Worlds with one goal and nothing moving: deterministic, judged by training steps (Tables res3-res5).
+STATIC_ENVS = [name for name, w in WORLDS.items() if len(w.goals) == 1 and not w.moving]
 
 #: Columns of :attr:`SweepData.runs` (one row per run).
 RUN_COLUMNS = [
@@ -298,7 +317,7 @@ _SUMMARY_TYPES = {
 _CONFIG_TYPES = {
     "arch.name": "str", "env.name": "str", "layers": "int", "units": "units", "seed": "int",
     "max_iterations": "int", "env.max_iterations": "int", "env.solved_threshold": "number",
-    "env.eval_every": "int", "env.eval_episodes": "int",
+    "env.eval_every": "int", "env.eval_episodes": "int", "eval.every": "int", "eval.episodes": "int",
 }
 _META_TYPES = {"seed": "int", "versions": "dict", "eval_mode": "str", "started": "str"}
 
@@ -376,7 +395,7 @@ def load_run(run_dir: str | Path, root: str | Path | None = None) -> tuple[dict,
     size = _first(s.get("size"), parsed.get("size"))
     seed = _first(s.get("seed"), _get(meta, "seed"), _get(cfg, "seed"), parsed.get("seed"))
     max_it = _first(s.get("max_iterations"), _get(cfg, "max_iterations"), _get(cfg, "env.max_iterations"))
-    threshold = _get(cfg, "env.solved_threshold")
+    threshold = _first(_get(cfg, "env.solved_threshold"), getattr(WORLDS.get(env), "solve_threshold", None))
     complete = summary is not None
     status = "complete" if complete else "incomplete"
 
@@ -400,12 +419,9 @@ def load_run(run_dir: str | Path, root: str | Path | None = None) -> tuple[dict,
     steps_to_solve = _num(s.get("steps_to_solve")) if complete else math.nan
     # The paper's "training steps": the solving iteration, max_iterations for a run that never
     # solved. NaN for worlds without a threshold (dynamic) and for incomplete runs.
-    steps = steps_to_solve
-    has_threshold = threshold is not None or env in STATIC_ENVS
-    if complete and solved is False and has_threshold:
+    steps = steps_to_solve if threshold is not None else math.nan
+    if complete and solved is False and threshold is not None:
         steps = _num(max_it)
-    if env == "dynamic" and threshold is None:
-        steps = math.nan
 
     evals = _evals_frame(scalars, wall)
     versions = _get(meta, "versions", {}) or {}
@@ -416,7 +432,7 @@ def load_run(run_dir: str | Path, root: str | Path | None = None) -> tuple[dict,
         "status": status,
         "env": env,
         "arch": arch,
-        "arch_label": ARCH_LABELS.get(arch, str(arch).upper()),
+        "arch_label": arch_label(arch),
         "size": size,
         "size_label": size_label(arch, layers, units, size),
         "layers": _num(layers),
@@ -521,7 +537,7 @@ def load_sweep(root: str | Path, include_incomplete: bool = False) -> SweepData:
 
 def _order(runs: pd.DataFrame) -> pd.DataFrame:
     """Sort by world, arch, parameter count (NN) / L (PQC), seed."""
-    env_key = runs["env"].map(lambda e: ENV_ORDER.index(e) if e in ENV_ORDER else len(ENV_ORDER))
+    env_key = runs["env"].map(env_rank)
     arch_key = runs["arch"].map(lambda a: ARCH_ORDER.index(a) if a in ARCH_ORDER else len(ARCH_ORDER))
     size_key = runs["layers"].where(runs["arch"] != "nn", runs["params"]).fillna(-1)
     key = pd.DataFrame({"e": env_key, "a": arch_key, "s": size_key, "seed": runs["seed"].fillna(-1)})

@@ -22,9 +22,8 @@ from collections.abc import Sequence
 
 import numpy as np
 import pandas as pd
-from scipy import stats
 
-from .loading import ARCH_LABELS, ARCH_ORDER, ENV_ORDER, STATIC_ENVS
+from .loading import ARCH_LABELS, ARCH_ORDER, STATIC_ENVS, env_rank
 from .paper_results import SCALING_CONFIGS
 
 __all__ = [
@@ -51,6 +50,8 @@ def t_quantile(df: float, confidence: float = 0.95) -> float:
     """
     if df < 1:
         return math.nan
+    from scipy import stats  # here: scipy.stats takes a second to import, most callers never need it
+
     return float(stats.t.ppf(0.5 + confidence / 2, df))
 
 
@@ -82,7 +83,7 @@ def order_configs(df: pd.DataFrame) -> pd.DataFrame:
     if df.empty:
         return df
     key = pd.DataFrame(index=df.index)
-    key["e"] = df["env"].map(lambda e: ENV_ORDER.index(e) if e in ENV_ORDER else 99) if "env" in df else 0
+    key["e"] = df["env"].map(env_rank) if "env" in df else 0
     key["a"] = df["arch"].map(lambda a: ARCH_ORDER.index(a) if a in ARCH_ORDER else 99)
     params = df["params"] if "params" in df else pd.Series(math.nan, index=df.index)
     key["s"] = [_size_key(a, p, s) for a, p, s in zip(df["arch"], params, df["size_label"])]
