@@ -1,6 +1,7 @@
 """Tables, figures and the CLI on the hand-made sweep, and on empty / broken sweep roots."""
 from __future__ import annotations
 
+import re
 import subprocess
 import sys
 
@@ -44,9 +45,9 @@ def test_results_table_marks_and_bold(sweep):
     assert rows[("PQC-1", "L=39")][3:9] == ["4/4", "1,250", "1,000", "1,000", "2,000", "433"]
     assert rows[("PQC-1", "L=39")][-1] == "best" and rows[("PQC-1", "L=36")][-1] == ""
     assert rows[("PQC-3", "L=24")][-1] == "best, <75%" and rows[("PQC-3", "L=24")][3] == "2/4"
-    md = t.to_markdown()
+    md = re.sub(" +", " ", t.to_markdown())  # the cells, whatever the column padding
     assert "| PQC-1 | L=39 | 480 | 4/4 | **1,250** | **1,000** | **1,000** | **2,000** | **433** | best |" in md
-    assert "| PQC-1 | L=36 | 444 | 3/4 | 2,000 | 1,500 | **1,000** | 4,000 | 1,225 |  |" in md  # tie on min
+    assert "| PQC-1 | L=36 | 444 | 3/4 | 2,000 | 1,500 | **1,000** | 4,000 | 1,225 | |" in md  # tie on min
     assert "**2,500**" not in md  # a lone configuration of its arch is not bold
     tex = t.to_latex()
     assert "\\label{tab:res3}" in tex and "\\textbf{1,250}" in tex and "$<$75\\%" in tex
@@ -79,7 +80,7 @@ def test_report_writes_everything(report):
     text = (out / "report.md").read_text()
     assert "23 runs loaded" in text and "1 incomplete, 1 broken" in text and "![box]" in text
     assert (out / "runs.csv").exists() and (out / "evals.csv").exists() and (out / "skipped.csv").exists()
-    assert "| dynamic | PQC-1 | L=24 | 1,191 | 2 | 500.0 |" in (out / "tables" / "wallclock.md").read_text()
+    assert "| dynamic | PQC-1 | L=24 | 1,191 | 2 | 500.0 |" in re.sub(" +", " ", (out / "tables" / "wallclock.md").read_text())
 
 
 def test_report_on_empty_root(tmp_path):

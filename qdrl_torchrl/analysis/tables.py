@@ -1,8 +1,8 @@
 """Tables of the paper built from sweep statistics, rendered as Markdown and LaTeX.
 
 Every builder returns a :class:`Table`: the numbers (``data``, a DataFrame) plus their rendering
-(formatted cells, bold cells, a "Mark" column). ``Table.to_markdown()`` and ``Table.to_latex()``
-(booktabs) give the two text forms. Marks: ``best`` = lowest mean training steps of its
+(formatted cells, bold cells, a "Mark" column). ``Table.to_markdown()`` (pandas' ``to_markdown``)
+and ``Table.to_latex()`` (pandas' ``Styler.to_latex``, booktabs) give the two text forms. Marks: ``best`` = lowest mean training steps of its
 architecture in that world; ``<75%`` = fewer than 75 % of runs solved (the paper's red rows).
 Bold = the best (lowest) value of a column within an architecture, as in the paper.
 """
@@ -48,42 +48,40 @@ class Table:
     data: pd.DataFrame
     notes: list[str] = field(default_factory=list)
 
+    def _frame(self, headers: list[str], cells: list[list[str]], bold: str) -> pd.DataFrame:
+        """The cells as a DataFrame of strings, bold cells wrapped in ``bold`` (a format string)."""
+        rows = [[bold.format(c) if bb and c not in ("", "–") else c for c, bb in zip(row, b)]
+                for row, b in zip(cells, self.bold)]
+        if not rows:
+            rows = [["–"] * len(headers)]
+        return pd.DataFrame(rows, columns=headers)
+
     def to_markdown(self) -> str:
-        head = [h for h, _ in self.headers]
+        """Caption in bold, then a pipe table (pandas' ``to_markdown``), then the notes."""
+        df = self._frame([h for h, _ in self.headers], self.cells, "**{}**")
         lines = [f"**Table {self.name}.** {self.caption}", "",
-                 "| " + " | ".join(head) + " |",
-                 "|" + "|".join("---" for _ in head) + "|"]
-        for row, b in zip(self.cells, self.bold):
-            cells = [f"**{c}**" if bb and c not in ("", "–") else c for c, bb in zip(row, b)]
-            lines.append("| " + " | ".join(cells) + " |")
-        if not self.cells:
-            lines.append("| " + " | ".join("–" for _ in head) + " |")
+                 df.to_markdown(index=False, tablefmt="pipe", disable_numparse=True, stralign="left")]
         for n in self.notes:
             lines += ["", n]
         return "\n".join(lines) + "\n"
 
     def to_latex(self) -> str:
-        ncol = len(self.headers)
-        out = ["\\begin{table}[ht]", "\\centering",
-               f"\\caption{{{_tex_escape(self.caption)}}}",
-               f"\\label{{tab:{self.name}}}",
-               "\\begin{tabular}{" + "l" * 2 + "r" * (ncol - 2) + "}",
-               "\\toprule",
-               " & ".join(t for _, t in self.headers) + " \\\\",
-               "\\midrule"]
-        prev = None
-        for row, b, g in zip(self.cells, self.bold, self.groups):
-            if prev is not None and g != prev:
-                out.append("\\midrule")
-            prev = g
-            cells = [_tex_escape(c) for c in row]
-            cells = [f"\\textbf{{{c}}}" if bb and c not in ("", "–") else c for c, bb in zip(cells, b)]
-            out.append(" & ".join(cells) + " \\\\")
-        out += ["\\bottomrule", "\\end{tabular}"]
-        for n in self.notes:
-            out.append(f"\\par\\smallskip\\footnotesize {_tex_escape(n)}")
-        out.append("\\end{table}")
-        return "\n".join(out) + "\n"
+        """A booktabs ``table`` (pandas' ``Styler.to_latex``), a rule between row groups."""
+        cells = [[_tex_escape(c) for c in row] for row in self.cells]
+        df = self._frame([t for _, t in self.headers], cells, "\\textbf{{{}}}")
+        tex = df.style.hide(axis="index").to_latex(
+            column_format="l" * 2 + "r" * (len(self.headers) - 2), hrules=True, environment="table",
+            position="ht", position_float="centering", caption=_tex_escape(self.caption),
+            label=f"tab:{self.name}")
+        head, body = tex.split("\\midrule\n", 1)
+        rows, tail = body.split("\\bottomrule\n", 1)
+        rows = rows.splitlines()
+        for i in reversed(range(1, len(self.groups))):
+            if self.groups[i] != self.groups[i - 1]:
+                rows.insert(i, "\\midrule")
+        notes = "".join(f"\\par\\smallskip\\footnotesize {_tex_escape(n)}\n" for n in self.notes)
+        tail = tail.replace("\\end{table}", notes + "\\end{table}")
+        return head + "\\midrule\n" + "\n".join([*rows, ""]) + "\\bottomrule\n" + tail
 
 
 def _tex_escape(s: str) -> str:
