@@ -25,10 +25,11 @@ def wheel(tmp_path_factory) -> Path:
                                          if (REPO / name).is_dir() else {}))
     out = tmp_path_factory.mktemp("wheel")
     proc = subprocess.run([sys.executable, "-m", "pip", "wheel", str(src), "--no-deps",
-                           "--no-build-isolation", "-q", "-w", str(out)],
+                           "--no-build-isolation", "-v", "-w", str(out)],
                           capture_output=True, text=True, cwd=src)
     assert proc.returncode == 0, proc.stderr
-    assert "deprecat" not in (proc.stdout + proc.stderr).lower(), proc.stderr
+    log = (proc.stdout + proc.stderr).lower()
+    assert "deprecat" not in log and "backendwarning" not in log, log  # e.g. setuptools' license box
     (whl,) = out.glob("qdrl_torchrl-*.whl")
     return whl
 
