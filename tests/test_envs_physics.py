@@ -1,4 +1,4 @@
-"""Physics of the Turtlebot worlds against SPEC.md section 1 and the released robot's motion."""
+"""Physics of the Turtlebot worlds against docs/PAPER.md sections 1-3 and the released robot's motion."""
 
 from __future__ import annotations
 

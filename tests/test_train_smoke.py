@@ -17,7 +17,7 @@ SUMMARY_KEYS = {"arch", "env", "size", "params", "seed", "solved", "steps_to_sol
                 "final_eval_reward", "max_iterations"}
 SCALARS = ["eval/reward_mean", "eval/reward_std", "eval/goals", "eval/episode_length_mean", "train/loss",
            "train/epsilon", "time/steps_per_s", "time/wall_s", "time/env_s", "time/learn_s", "time/eval_s"]
-# SPEC.md section 2: parameter counts of the configurations the smoke runs use
+# paper Tables conf_nn, conf_pqc (docs/PAPER.md section 5): parameter counts of the configurations the smoke runs use
 SMOKE = {
     ("3x3", "nn"): (["units=[16,8]"], 227),
     ("3x3", "pqc1"): (["layers=12"], 156),

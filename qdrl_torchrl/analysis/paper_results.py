@@ -10,8 +10,8 @@ Conventions read off the numbers (checked by recomputation):
   e.g. NN (16;8) in 3x3 prints 4,921 in Table res3, and 4,921 * sqrt(20/19) = 5,049 is what
   Table scaling prints for the same 20 runs.
 * Table scaling uses the *sample* std (``ddof=1``) for its NN rows but copies the res-table std
-  (``ddof=0``) for its PQC rows; it also prints 25,757 for PQC-3 L=24 in 5x5 where Table res5 (and
-  SPEC.md) give 27,575 (a transposition typo), and its std 4,315 for NN (64;32) in 4x4 is the
+  (``ddof=0``) for its PQC rows; it also prints 25,757 for PQC-3 L=24 in 5x5 where Table res5 gives
+  27,575 (a transposition typo), and its std 4,315 for NN (64;32) in 4x4 is the
   ddof=1 std of the (64;64) row of Table res4 (4,205 * sqrt(20/19)), not of (64;32) (5,543). The
   comparisons therefore use the res tables;
   :data:`SCALING_PRINTED` keeps Table scaling as printed, for reference only.
@@ -166,15 +166,15 @@ SCALING_PRINTED: dict[tuple[str, str], dict[str, tuple[int, int]]] = {
 }
 
 #: Table dyn_stats (dynamic world, 10 seeds): arch -> (size_label, params, steps to best,
-#: reward mean, reward std, solved mean, solved std). Params from SPEC.md section 2.
+#: reward mean, reward std, solved mean, solved std). Params from Sec. IV-B.
 DYN_STATS: dict[str, tuple] = {
     "nn": ("(256;128)", 36611, 81500, 10.27, 1.37, 8.50, 0.92),
     "pqc1": ("L=24", 1191, 94200, 5.50, 3.12, 6.70, 1.79),
     "pqc3": ("L=16", 1191, 94500, 3.87, 3.53, 6.30, 1.27),
 }
 
-#: Wall-clock seconds per 1,000 training steps on the paper's workstation (Sec. Method / SPEC.md
-#: section 4; Threadripper 3975WX + RTX A6000, TensorFlow Quantum): (env, arch, size_label) ->
+#: Wall-clock seconds per 1,000 training steps on the paper's workstation (Sec. IV-C, Table
+#: wc_pqc; Threadripper 3975WX + RTX A6000, TensorFlow Quantum): (env, arch, size_label) ->
 #: seconds. ``None`` as size_label means "any size of that arch"; the paper gives no other numbers.
 WALLCLOCK_S_PER_1K: dict[tuple[str | None, str, str | None], float] = {
     (None, "nn", None): 25.0,

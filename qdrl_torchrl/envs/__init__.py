@@ -1,4 +1,4 @@
-"""Turtlebot navigation worlds on pybullet as gymnasium environments (SPEC.md section 1).
+"""Turtlebot navigation worlds on pybullet as gymnasium environments (``docs/PAPER.md`` section 1).
 
 ``import qdrl_torchrl`` registers the four ids of :data:`ENV_IDS` (``max_episode_steps=200``)::
 

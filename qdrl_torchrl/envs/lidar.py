@@ -1,4 +1,4 @@
-"""A planar, front-facing lidar (SPEC.md section 1, "Observations").
+"""A planar, front-facing lidar (``docs/PAPER.md`` section 4).
 
 The lidar frame sits at ``(+0.087, 0, +0.45)`` from the robot's base origin, facing forward. It
 casts ``num_rays`` (10) rays in the horizontal plane, evenly spread over [-90, +90] degrees

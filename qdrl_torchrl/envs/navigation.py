@@ -1,8 +1,8 @@
 """The gymnasium environment: a Turtlebot 2 navigating to a goal in one of four worlds.
 
 Reproduces the environments of Hohenfeld, Heimann, Wiebe, Kirchner, "Quantum Deep Reinforcement
-Learning for Robot Navigation Tasks", IEEE Access 2024 (Sec. "Method"); facts in SPEC.md
-section 1. Robot, world and task are kept apart: :mod:`.robot` (wheels and pose),
+Learning for Robot Navigation Tasks", IEEE Access 2024 (Sec. IV-A); facts in
+``docs/PAPER.md``. Robot, world and task are kept apart: :mod:`.robot` (wheels and pose),
 :mod:`.worlds` (layouts as data), :mod:`.scene` (the world in pybullet), :mod:`.task` (reward and
 termination), :mod:`.lidar`.
 """

@@ -1,6 +1,6 @@
 """The simulated Turtlebot 2: loads the lean URDF, applies wheel velocities, reads its pose.
 
-Facts from SPEC.md section 1 ("Robot", "Control"). The model (``turtlebot.urdf``) has five links:
+Facts in ``docs/PAPER.md`` section 2 (paper Sec. IV-A). The model (``turtlebot.urdf``) has five links:
 base (cylinder r 0.176 m, 2.4 kg), two driven wheels (r 0.0352 m, the Kobuki value; 0.1 kg,
 track 0.23 m, lateral friction 1.0) and two frictionless casters. The wheels run in pybullet
 VELOCITY_CONTROL:

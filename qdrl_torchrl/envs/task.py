@@ -1,4 +1,4 @@
-"""The navigation task: reward and termination per action (SPEC.md section 1, "Reward").
+"""The navigation task: reward and termination per action (``docs/PAPER.md`` section 3; paper Sec. IV-A).
 
 Checked in this order after every action:
 

@@ -1,7 +1,7 @@
 <?xml version="1.0"?>
 <!--
-  Lean Turtlebot 2 (Kobuki base) for qdrl_torchrl, written from SPEC.md section 1.
-  Wheel radius 0.0352 m: the Kobuki's published value (SPEC rounds it to 0.035). With 0.035 a
+  Lean Turtlebot 2 (Kobuki base) for qdrl_torchrl, written from docs/PAPER.md section 2.
+  Wheel radius 0.0352 m: the Kobuki's published value (the paper's page rounds it to 0.035). With 0.035 a
   turn right after a single forward action turns 39.6 deg, just under the paper's 40-50 band
   (the released model's wheels roll like r = 0.036: 0.180 m per forward action).
   Five links: base, two driven wheels (continuous joints, velocity control), two frictionless

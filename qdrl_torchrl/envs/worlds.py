@@ -1,6 +1,6 @@
 """World layouts as data: walls, static and moving obstacles, start pose, goals.
 
-Every fact comes from SPEC.md section 1 (Hohenfeld et al., IEEE Access 2024, Sec. "Method").
+The layouts are those of Hohenfeld et al., IEEE Access 2024, Sec. IV-A (``docs/PAPER.md`` section 1).
 A world is a frozen :class:`World`; :data:`WORLDS` maps its name to it. A fifth world takes
 three entries: its layout in :data:`WORLDS`, its gymnasium id in ``qdrl_torchrl.envs.ENV_IDS``,
 and a ``conf/env/<name>.yaml`` for training (gym id, episode length, solve threshold)::

@@ -159,7 +159,7 @@ def parameter_groups(
     lr_theta: float = 1e-3,
     lr_output_scale: float = 1e-2,
 ) -> list[dict]:
-    """Adam parameter groups by parameter name (SPEC.md section 3's learning rates as defaults).
+    """Adam parameter groups by parameter name (the paper's learning rates, Table hyper, as defaults).
 
     PQC parameters named ``theta``, ``input_scale``, ``output_scale`` (the last component of the
     name, so ``module.theta`` of a ``QuantumValueModule``, or of a deep copy of it, counts) get

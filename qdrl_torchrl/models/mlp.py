@@ -1,4 +1,4 @@
-"""The classical baseline Q-network (SPEC.md section 2, paper Table conf_nn)."""
+"""The classical baseline Q-network (``docs/PAPER.md`` section 5, paper Table conf_nn)."""
 
 from __future__ import annotations
 
