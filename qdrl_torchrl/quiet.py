@@ -21,7 +21,12 @@ def import_pybullet():
         return sys.modules["pybullet"]
     sys.stdout.flush()
     sys.stderr.flush()
-    saved = {fd: os.dup(fd) for fd in (1, 2)}
+    try:
+        saved = {fd: os.dup(fd) for fd in (1, 2)}
+    except OSError:  # a closed descriptor: nothing to silence
+        import pybullet
+
+        return pybullet
     devnull = os.open(os.devnull, os.O_WRONLY)
     try:
         for fd in saved:
