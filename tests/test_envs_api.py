@@ -235,16 +235,18 @@ def test_render_rgb_array(world):
     assert TurtlebotNavEnv("3x3").render() is None
 
 
-def test_render_cli(tmp_path):
+def test_render_cli(tmp_path, capsys):
     from qdrl_torchrl.envs.render import main
 
     out = tmp_path / "w.png"
     main(["env=3x3", f"out={out}", "actions=0,0,2", "width=96"])
     assert out.stat().st_size > 1000
-    with pytest.raises(SystemExit, match="unknown world"):
-        main(["env=foo", f"out={out}"])
-    with pytest.raises(SystemExit, match="invalid action"):
-        main(["env=3x3", f"out={out}", "actions=0,5"])
+    for args, message in ((["env=foo", f"out={out}"], "invalid choice: 'foo'"),
+                          (["env=3x3", f"out={out}", "actions=0,5"], "got 5")):
+        capsys.readouterr()
+        with pytest.raises(SystemExit) as exit_:
+            main(args)
+        assert exit_.value.code == 2 and message in capsys.readouterr().err
 
 
 def test_torchrl_gymenv_rollout():
