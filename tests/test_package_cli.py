@@ -53,7 +53,7 @@ def test_render_bad_input_is_one_line(tmp_path, args, message):
 
 def test_training_output_holds_no_library_noise(tmp_path):
     proc = run_module("qdrl_torchrl.train", "env=3x3", "arch=nn", "units=[8,8]", "seed=0", "max_iterations=80",
-                      "init_random_frames=64", "env.eval_every=40", "progress=false", f"out_dir={tmp_path}",
+                      "init_random_frames=64", "eval.every=40", "progress=false", f"out_dir={tmp_path}",
                       cwd=tmp_path, timeout=300)
     assert proc.returncode == 0, proc.stderr
     out = proc.stdout + proc.stderr
