@@ -51,11 +51,29 @@ def test_render_bad_input_is_one_line(tmp_path, args, message):
     assert len(proc.stderr.strip().splitlines()) == 1, proc.stderr
 
 
-def test_training_output_holds_no_library_noise(tmp_path):
+@pytest.fixture(scope="module")
+def tiny_run(tmp_path_factory):
+    """A few seconds of training, as a user runs it: (the process, its run directory)."""
+    out = tmp_path_factory.mktemp("runs")
     proc = run_module("qdrl_torchrl.train", "env=3x3", "arch=nn", "units=[8,8]", "seed=0", "max_iterations=80",
-                      "init_random_frames=64", "eval.every=40", "progress=false", f"out_dir={tmp_path}",
-                      cwd=tmp_path, timeout=300)
+                      "init_random_frames=64", "eval.every=40", "progress=false", f"out_dir={out}",
+                      cwd=out, timeout=300)
     assert proc.returncode == 0, proc.stderr
+    return proc, out / "3x3-nn-8x8-seed0"
+
+
+def test_training_output_holds_no_library_noise(tiny_run):
+    proc, _ = tiny_run
     out = proc.stdout + proc.stderr
     assert "done: " in proc.stdout
     assert not [n for n in NOISE if n in out], out
+
+
+def test_rerun_from_the_saved_config_gives_the_same_scalars(tiny_run, tmp_path):
+    _, run_dir = tiny_run
+    proc = run_module("qdrl_torchrl.train", "--config-path", str(run_dir), "--config-name", "config",
+                      f"out_dir={tmp_path}", cwd=tmp_path, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    rerun = tmp_path / run_dir.name
+    for name in ("eval/reward_mean", "train/loss", "train/epsilon"):
+        assert (rerun / "scalars" / f"{name}.csv").read_text() == (run_dir / "scalars" / f"{name}.csv").read_text()
