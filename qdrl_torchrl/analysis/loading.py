@@ -76,7 +76,7 @@ def env_rank(env: str) -> tuple[int, str]:
 
 
 #: Worlds with one goal and nothing moving: deterministic, judged by training steps (Tables res3-res5).
-STATIC_ENVS = [name for name, w in WORLDS.items() if len(w.goals) == 1 and not w.moving]
+STATIC_ENVS = [name for name, w in WORLDS.items() if w.deterministic]
 
 #: Columns of :attr:`SweepData.runs` (one row per run).
 RUN_COLUMNS = [
@@ -395,7 +395,7 @@ def load_run(run_dir: str | Path, root: str | Path | None = None) -> tuple[dict,
     size = _first(s.get("size"), parsed.get("size"))
     seed = _first(s.get("seed"), _get(meta, "seed"), _get(cfg, "seed"), parsed.get("seed"))
     max_it = _first(s.get("max_iterations"), _get(cfg, "max_iterations"), _get(cfg, "env.max_iterations"))
-    threshold = _first(_get(cfg, "env.solved_threshold"), getattr(WORLDS.get(env), "solve_threshold", None))
+    threshold = _get(cfg, "env.solved_threshold")
     complete = summary is not None
     status = "complete" if complete else "incomplete"
 
@@ -419,8 +419,9 @@ def load_run(run_dir: str | Path, root: str | Path | None = None) -> tuple[dict,
     steps_to_solve = _num(s.get("steps_to_solve")) if complete else math.nan
     # The paper's "training steps": the solving iteration, max_iterations for a run that never
     # solved. NaN for worlds without a threshold (dynamic) and for incomplete runs.
-    steps = steps_to_solve if threshold is not None else math.nan
-    if complete and solved is False and threshold is not None:
+    has_threshold = threshold is not None or env in STATIC_ENVS
+    steps = steps_to_solve if has_threshold else math.nan
+    if complete and solved is False and has_threshold:
         steps = _num(max_it)
 
     evals = _evals_frame(scalars, wall)
