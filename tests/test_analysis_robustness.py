@@ -106,10 +106,10 @@ def test_eval_curve_of_a_killed_run_ends_at_its_last_complete_line(tmp_path):
 def test_allowed_values_come_from_the_registries():
     from qdrl_torchrl.analysis.figures import ARCH_COLORS
     from qdrl_torchrl.analysis.loading import ARCH_LABELS, ARCH_ORDER, ENV_ORDER, STATIC_ENVS, env_rank
+    from qdrl_torchrl.config import group_options
     from qdrl_torchrl.envs.worlds import WORLDS
-    from qdrl_torchrl.models.factory import ARCHS
 
-    assert set(ARCH_ORDER) == set(ARCHS)  # the arch config group and the model factory agree
+    assert ARCH_ORDER == group_options("arch")  # what the training command accepts as arch=...
     assert ARCH_LABELS == {"nn": "NN", "pqc1": "PQC-1", "pqc3": "PQC-3"}
     assert set(ARCH_COLORS) == set(ARCH_ORDER) and len(set(ARCH_COLORS.values())) == len(ARCH_ORDER)
     assert ENV_ORDER == list(WORLDS)
