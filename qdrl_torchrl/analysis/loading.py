@@ -242,6 +242,8 @@ def read_scalar_csv(path: str | Path) -> pd.Series:
     path = Path(path)
     df = read_scalars(path)
     s = pd.Series(df["value"].to_numpy(), index=pd.Index(df["step"].to_numpy(), name="step"), name=path.stem)
+    if s.index.is_monotonic_increasing and s.index.is_unique:  # the usual case: nothing to sort out
+        return s
     return s[~s.index.duplicated(keep="last")].sort_index()
 
 

@@ -13,6 +13,7 @@ import io
 import warnings
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 
 COLUMNS = ("step", "value")
@@ -39,6 +40,20 @@ def read_scalars(path: str | Path) -> pd.DataFrame:
         data = data[:cut]
     if not data.strip():
         return pd.DataFrame({"step": pd.Series(dtype="int64"), "value": pd.Series(dtype="float64")})
+    try:  # the common case, a well-formed file, parsed as numbers in one go (a third column catches
+        # lines with a third field; a NaN, rare, sends the file to the careful reader)
+        table = pd.read_csv(io.BytesIO(data), header=None, names=[*COLUMNS, "extra"], dtype="float64").to_numpy()
+    except (ValueError, pd.errors.ParserError):
+        table = None
+    if table is not None:
+        step, value, extra = table.T
+        if np.isnan(extra).all() and not np.isnan(table[:, :2]).any() and (step == np.round(step)).all():
+            return pd.DataFrame({"step": step.astype(np.int64), "value": value})
+    return _read_line_by_line(path, data)
+
+
+def _read_line_by_line(path: Path, data: bytes) -> pd.DataFrame:
+    """The lines that are ``integer,number`` pairs, with a warning naming the others."""
     # Read as text with a third column: a line with a third field is malformed, not a pair.
     raw = pd.read_csv(io.BytesIO(data), header=None, names=[*COLUMNS, "extra"], dtype=str,
                       keep_default_na=False, skip_blank_lines=True, on_bad_lines="skip")
@@ -50,6 +65,6 @@ def read_scalars(path: str | Path) -> pd.DataFrame:
     if not good.all():
         bad = raw.loc[~good, list(COLUMNS)].head(3).agg(",".join, axis=1).tolist()
         warnings.warn(f"{path}: dropped {int((~good).sum())} malformed line(s), e.g. {bad}", ScalarsWarning,
-                      stacklevel=2)
+                      stacklevel=3)
     return pd.DataFrame({"step": step[good].astype("int64").to_numpy(),
                          "value": value[good].astype("float64").to_numpy()})
