@@ -10,6 +10,7 @@ REPO = Path(__file__).resolve().parent.parent
 PLACES = ("README.md", "docs", "conf", "qdrl_torchrl", "sweeps")
 SUFFIXES = {".md", ".py", ".yaml", ".yml", ".urdf", ".txt", ".sh", ""}
 DEV_NOTES = re.compile(r"spec\.md|\bsessions?[ -]?\d|\bthe issues?\b|\(issues?\)|\bissue's\b", re.IGNORECASE)
+SPEC = re.compile(r"\bSPEC\b")
 
 
 def _files():
@@ -23,7 +24,7 @@ def _files():
 def test_no_reference_to_development_notes():
     hits = [f"{f.relative_to(REPO)}:{n}: {line.strip()}"
             for f in _files() for n, line in enumerate(f.read_text(errors="replace").splitlines(), 1)
-            if DEV_NOTES.search(line)]
+            if DEV_NOTES.search(line) or SPEC.search(line)]
     assert not hits, "\n".join(hits)
 
 

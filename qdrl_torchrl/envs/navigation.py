@@ -93,7 +93,7 @@ class TurtlebotNavEnv(gym.Env, EzPickle):
     corners with the env's own `np_random`.
 
     **Moving obstacles across resets.** The moving cylinders keep moving across episodes
-    (SPEC), but `reset(seed=...)` with a seed puts them back at their start (heading for A), so
+    (released code), but `reset(seed=...)` with a seed puts them back at their start (heading for A), so
     that a seeded reset is exact: the same seed and the same actions give bit-identical
     observations, rewards and flags however many episodes ran before. `reset()` without a seed
     lets them continue where they were.

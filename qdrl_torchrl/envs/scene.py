@@ -49,7 +49,7 @@ _GOAL_RGBA = (0.20, 0.75, 0.30, 1.0)
 
 @dataclass(frozen=True)
 class PhysicsSettings:
-    """Bullet settings. ``time_step`` and ``steps_per_action`` are SPEC facts; the rest is speed.
+    """Bullet settings. ``time_step`` and ``steps_per_action`` are the paper's facts (Sec. IV-A); the rest is speed.
 
     Attributes:
         time_step: physics step dt (s), 0.01 (100 Hz).
