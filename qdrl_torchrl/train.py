@@ -196,6 +196,13 @@ def run(cfg: DictConfig) -> dict | None:
             "seed": seed, **result, "complete": True,
         }
         run_files.write_json(run_dir / run_files.SUMMARY, summary)
+        from qdrl_torchrl.analysis.run_curve import save_run_curve
+
+        try:  # a picture for the person who started the run; the run itself is complete already
+            save_run_curve(run_dir)
+        except (OSError, ValueError) as exc:
+            print(f"warning: no curve.png ({exc}); redraw it with python -m qdrl_torchrl.analysis plot {run_dir}",
+                  file=sys.stderr)
     solved = f"solved at iteration {summary['steps_to_solve']}" if summary["solved"] else "not solved"
     print(f"done: {solved}; best eval reward {summary['best_eval_reward']:.2f}; "
           f"{summary['iterations']} iterations in {summary['wall_time_s']:.0f} s; summary in "

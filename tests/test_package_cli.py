@@ -69,6 +69,14 @@ def test_training_output_holds_no_library_noise(tiny_run):
     assert not [n for n in NOISE if n in out], out
 
 
+def test_a_finished_run_has_its_learning_curve(tiny_run):
+    _, run_dir = tiny_run
+    from PIL import Image
+
+    with Image.open(run_dir / "curve.png") as im:
+        assert im.format == "PNG" and im.size[0] > 600 and im.size[1] > 800  # four panels, one above the other
+
+
 def test_rerun_from_the_saved_config_gives_the_same_scalars(tiny_run, tmp_path):
     _, run_dir = tiny_run
     proc = run_module("qdrl_torchrl.train", "--config-path", str(run_dir), "--config-name", "config",
