@@ -109,8 +109,12 @@ def test_allowed_values_come_from_the_registries():
     from qdrl_torchrl.config import group_options
     from qdrl_torchrl.envs.worlds import WORLDS
 
-    assert ARCH_ORDER == group_options("arch")  # what the training command accepts as arch=...
-    assert ARCH_LABELS == {"nn": "NN", "pqc1": "PQC-1", "pqc3": "PQC-3"}
+    from qdrl_torchrl.models.circuits import circuit_names
+
+    # what a summary's arch can be: nn, every registered circuit, every circuit file
+    assert ARCH_ORDER[:3] == ["nn", "pqc1", "pqc3"]
+    assert set(ARCH_ORDER) == {"nn", *circuit_names(), *group_options("circuit")}
+    assert {a: ARCH_LABELS[a] for a in ("nn", "pqc1", "pqc3")} == {"nn": "NN", "pqc1": "PQC-1", "pqc3": "PQC-3"}
     assert set(ARCH_COLORS) == set(ARCH_ORDER) and len(set(ARCH_COLORS.values())) == len(ARCH_ORDER)
     assert ENV_ORDER == list(WORLDS)
     assert STATIC_ENVS == [w for w in WORLDS if w != "dynamic"]

@@ -38,6 +38,7 @@ import pandas as pd
 import yaml
 
 from qdrl_torchrl.envs.worlds import WORLDS
+from qdrl_torchrl.models.circuits import circuit_names
 from qdrl_torchrl.resources import CONF_DIR
 from qdrl_torchrl.training.scalars import read_scalars
 
@@ -63,8 +64,10 @@ def arch_label(arch: str) -> str:
     return re.sub(r"^([A-Za-z]+)(\d+)$", r"\1-\2", str(arch)).upper()
 
 
-#: The architectures (the training configs' ``arch`` group, in its order) and their labels.
-ARCH_ORDER = sorted(p.stem for p in (CONF_DIR / "arch").glob("*.yaml"))
+#: The architectures a run's summary can name, in display order: the NN, the registered circuits
+#: (the paper's first), then circuits defined only by a ``conf/circuit`` file; and their labels.
+ARCH_ORDER = list(dict.fromkeys(
+    ["nn", *circuit_names(), *sorted(p.stem for p in (CONF_DIR / "circuit").glob("*.yaml"))]))
 ARCH_LABELS = {a: arch_label(a) for a in ARCH_ORDER}
 #: The Turtlebot worlds in their registry's order; other envs (the appendix baselines) sort after.
 ENV_ORDER = list(WORLDS)
