@@ -40,15 +40,7 @@ def torch_threads_of(config: Config) -> int:
 
     n_qubits = None
     if config.torch_threads == "auto" and config.arch.name != "nn":
-        # the circuit's width follows the env's observation, as when the Q-network is built
-        from qdrl_torchrl.models import make_circuit
-        from qdrl_torchrl.training.environments import make_gym_env
-
-        env = make_gym_env(config.env.kind, config.env.gym_id, max_episode_steps=config.env.max_episode_steps)
-        circuit = config.arch.name if config.circuit is None else dataclasses.asdict(config.circuit)
-        n_qubits = make_circuit(circuit, env.observation_space.shape[-1], int(env.action_space.n),
-                                layers=config.layers, readout=config.arch.readout).n_qubits
-        env.close()
+        n_qubits = network_dims(config)[2]
     cores = available_cores()
     n_jobs = None  # a local joblib sweep runs n_jobs runs at a time
     if HydraConfig.initialized() and HydraConfig.get().mode == RunMode.MULTIRUN:
@@ -110,30 +102,39 @@ def prepare_run_dir(cfg: DictConfig) -> tuple[Path, int, DictConfig]:
     return run_dir, seed, resolved
 
 
+def network_dims(config: Config) -> tuple[int, int, int | None]:
+    """``(n_features, n_actions, n_qubits)`` of the run's Q-network, from the env's spaces (the
+    circuit's width follows the observation, as when the Q-network is built; None for the NN)."""
+    from qdrl_torchrl.models import make_circuit
+    from qdrl_torchrl.training.environments import make_gym_env
+
+    world, arch = config.env, config.arch.name
+    gym_env = make_gym_env(world.kind, world.gym_id, max_episode_steps=world.max_episode_steps,
+                           progress_margin=world.progress_margin)
+    n_features, n_actions = gym_env.observation_space.shape[-1], int(gym_env.action_space.n)
+    gym_env.close()
+    if arch == "nn":
+        return n_features, n_actions, None
+    circuit = arch if config.circuit is None else dataclasses.asdict(config.circuit)
+    try:
+        n_qubits = make_circuit(circuit, n_features, n_actions, layers=config.layers,
+                                readout=config.arch.readout).n_qubits
+    except ValueError as exc:
+        raise ConfigError(f"arch={arch} on env={world.name}: {exc}") from None
+    return n_features, n_actions, n_qubits
+
+
 def check_resources(config) -> None:
     """What must hold before a run dir is made: the device, the output folder, the memory."""
-    from qdrl_torchrl.models import make_circuit
     from qdrl_torchrl.training import run_dir as rd
-    from qdrl_torchrl.training.environments import make_gym_env
 
     rd.check_device(config.device)
     if config.run_dir:
         rd.check_out_dir(Path(config.run_dir), key="run_dir")
     else:
         rd.check_out_dir(Path(config.out_dir))
-    world, arch = config.env, config.arch.name
-    gym_env = make_gym_env(world.kind, world.gym_id, max_episode_steps=world.max_episode_steps,
-                           progress_margin=world.progress_margin)
-    n_features, n_actions = gym_env.observation_space.shape[-1], int(gym_env.action_space.n)
-    gym_env.close()
-    n_qubits = None
-    if arch != "nn":  # the circuit for this world (its sizes are known only now)
-        circuit = arch if config.circuit is None else dataclasses.asdict(config.circuit)
-        try:
-            n_qubits = make_circuit(circuit, n_features, n_actions, layers=config.layers,
-                                    readout=config.arch.readout).n_qubits
-        except ValueError as exc:
-            raise ConfigError(f"arch={arch} on env={world.name}: {exc}") from None
+    arch = config.arch.name
+    n_features, n_actions, n_qubits = network_dims(config)
     params, needed = rd.memory_estimate(
         arch=arch, n_features=n_features, n_actions=n_actions, units=config.units, n_qubits=n_qubits,
         layers=config.layers, batch_size=config.algo.batch_size, buffer_size=config.algo.buffer_size)
