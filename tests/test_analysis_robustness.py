@@ -115,6 +115,7 @@ def test_allowed_values_come_from_the_registries():
     assert ARCH_ORDER[:3] == ["nn", "pqc1", "pqc3"]
     assert set(ARCH_ORDER) == {"nn", *circuit_names(), *group_options("circuit")}
     assert {a: ARCH_LABELS[a] for a in ("nn", "pqc1", "pqc3")} == {"nn": "NN", "pqc1": "PQC-1", "pqc3": "PQC-3"}
+    assert [ARCH_LABELS[a] for a in ("pqc1_released", "hea")] == ["PQC-1 (released)", "HEA"]
     assert set(ARCH_COLORS) == set(ARCH_ORDER) and len(set(ARCH_COLORS.values())) == len(ARCH_ORDER)
     assert ENV_ORDER == list(WORLDS)
     assert STATIC_ENVS == [w for w in WORLDS if w != "dynamic"]

@@ -60,8 +60,14 @@ RUN_MARKERS = ("meta.json", "summary.json", "config.yaml")
 
 
 def arch_label(arch: str) -> str:
-    """The paper's name of an architecture: ``nn`` -> ``NN``, ``pqc1`` -> ``PQC-1``."""
-    return re.sub(r"^([A-Za-z]+)(\d+)$", r"\1-\2", str(arch)).upper()
+    """The paper's name of an architecture: ``nn`` -> ``NN``, ``pqc1`` -> ``PQC-1``,
+    ``pqc1_released`` -> ``PQC-1 (released)``, ``hea`` -> ``HEA``."""
+    match = re.fullmatch(r"([A-Za-z]+)(\d+)(?:_(\w+))?", str(arch))
+    if match is None:
+        return str(arch).upper()
+    name, number, variant = match.groups()
+    label = f"{name.upper()}-{number}"
+    return f"{label} ({variant.replace('_', ' ')})" if variant else label
 
 
 #: The architectures a run's summary can name, in display order: the NN, the registered circuits
