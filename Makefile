@@ -26,7 +26,8 @@ run: $(STAMP)
 	$(PY) -m qdrl_torchrl.train +experiment=quickstart
 
 test: $(STAMP)
-	$(PY) -m pytest $(PYTEST_ARGS)
+	# one pytest worker per core (pytest-xdist): the suite is mostly subprocess training runs
+	$(PY) -m pytest -n auto $(PYTEST_ARGS)
 
 bench: $(STAMP)
 	$(PY) benchmarks/env_step.py
