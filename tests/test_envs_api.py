@@ -253,7 +253,9 @@ def test_torchrl_gymenv_rollout():
     from torchrl.envs import GymEnv
 
     env = GymEnv(ENV_IDS["3x3"])
-    td = env.rollout(5)
+    env.set_seed(0)
+    # random actions may crash into a wall before step 5: keep going through the reset
+    td = env.rollout(5, break_when_any_done=False)
     assert td["next", "observation"].shape == (5, 3)
     assert td["next", "reward"].shape == (5, 1)
     env.close()
