@@ -63,8 +63,10 @@ def test_comparison_tables(sweep):
     assert rows[("NN", "(8;8)")][3] == "–" and rows[("NN", "(8;8)")][6] == "29,390"
     d = dyn_stats_comparison_table(dynamic_statistics(data.evals))
     rows = {r[0]: r for r in d.cells}
-    assert rows["NN"][4:8] == ["750", "81,500", "10.00", "10.27"]
-    assert rows["PQC-3"][4] == "–" and rows["PQC-3"][5] == "94,500"
+    # seeds and iterations beside the paper's 10 x 100,000, then steps to best and mean reward
+    assert rows["NN"][4:12] == ["3", "10", "1,000", "100,000", "750", "81,500", "10.00", "10.27"]
+    assert rows["NN"][12] == "[7.52, 12.48]"  # t(0.975, 2) = 4.303; 4.303 * 1 / sqrt(3) = 2.48 around 10
+    assert rows["PQC-3"][4] == "–" and rows["PQC-3"][5] == "10" and rows["PQC-3"][9] == "94,500"
 
 
 def test_report_writes_everything(report):

@@ -144,6 +144,8 @@ def test_dynamic_statistics_by_hand(data):
     assert nn["reward_std"] == pytest.approx(math.sqrt(2 / 3))  # ddof=0
     assert nn["goals_mean"] == pytest.approx(8.0) and nn["goals_std"] == pytest.approx(math.sqrt(2 / 3))
     assert (nn["final_step"], nn["final_reward_mean"], nn["final_goals_mean"]) == (1000, 9.0, 8.0)
+    # 95% t-interval of the mean of 9, 11, 10: 10 +- t(0.975, 2) * 1 / sqrt(3)
+    assert (nn["reward_lo"], nn["reward_hi"]) == pytest.approx((10 - 2.4841, 10 + 2.4841), abs=1e-3)
     pq = dyn.loc["pqc1"]
     assert pq["best_step"] == 1000 and pq["reward_mean"] == pytest.approx(1.0)
     assert pq["reward_std"] == pytest.approx(1.0) and pq["goals_mean"] == 5.0 and pq["goals_std"] == 1.0

@@ -203,15 +203,20 @@ def res_table(env: str | None = None) -> pd.DataFrame:
     return pd.concat(frames, ignore_index=True)
 
 
+#: The protocol behind Table dyn_stats (Sec. IV-B): seeds per architecture and iterations per run.
+DYN_SEEDS, DYN_ITERATIONS = 10, 100_000
+
+
 def dyn_stats_table() -> pd.DataFrame:
     """Table dyn_stats: arch, size_label, params, best_step, reward_mean, reward_std,
-    goals_mean, goals_std."""
+    goals_mean, goals_std, n_runs (seeds) and final_step (iterations per run)."""
     rows = [(a, *v) for a, v in DYN_STATS.items()]
-    return pd.DataFrame(
+    df = pd.DataFrame(
         rows,
         columns=["arch", "size_label", "params", "best_step", "reward_mean", "reward_std",
                  "goals_mean", "goals_std"],
     )
+    return df.assign(n_runs=DYN_SEEDS, final_step=DYN_ITERATIONS)
 
 
 def wallclock_table() -> pd.DataFrame:

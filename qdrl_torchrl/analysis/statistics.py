@@ -210,14 +210,17 @@ def dynamic_statistics(evals: pd.DataFrame, env: str = "dynamic", ddof: int = 0)
     (over seeds) eval reward is highest, and the mean and std over seeds of the eval reward and of
     the number of goals reached at that step.
 
-    Only steps at which every seed of the configuration was evaluated count. ``ddof`` of the stds
-    (the paper does not say; 0 as in its other tables). Columns: env, arch, arch_label,
-    size_label, params, n_runs, best_step, reward_mean, reward_std, goals_mean, goals_std,
+    Only steps at which every seed of the configuration was evaluated count, so ``final_step``
+    is the last iteration all seeds reached (runs stopped early count up to where they stopped).
+    ``ddof`` of the stds (the paper does not say; 0 as in its other tables); ``reward_lo`` and
+    ``reward_hi`` bound the 95 % Student-t interval of the mean reward at ``best_step`` over
+    seeds (NaN for one seed). Columns: env, arch, arch_label, size_label, params, n_runs,
+    best_step, reward_mean, reward_std, reward_lo, reward_hi, goals_mean, goals_std,
     final_step, final_reward_mean, final_goals_mean.
     """
     cols = ["env", "arch", "arch_label", "size_label", "params", "n_runs", "best_step",
-            "reward_mean", "reward_std", "goals_mean", "goals_std", "final_step",
-            "final_reward_mean", "final_goals_mean"]
+            "reward_mean", "reward_std", "reward_lo", "reward_hi", "goals_mean", "goals_std",
+            "final_step", "final_reward_mean", "final_goals_mean"]
     ev = evals[evals["env"] == env] if not evals.empty else evals
     if ev.empty:
         return pd.DataFrame(columns=cols)
@@ -234,10 +237,12 @@ def dynamic_statistics(evals: pd.DataFrame, env: str = "dynamic", ddof: int = 0)
         m = rw_f.mean(axis=1)
         best = m.idxmax()
         last = rw_f.index.max()
+        _, lo, hi = mean_ci(rw.loc[best].to_numpy())
         rows.append({
             "env": e, "arch": arch, "arch_label": ARCH_LABELS.get(arch, arch), "size_label": size,
             "params": g["params"].iloc[0], "n_runs": n_runs, "best_step": int(best),
             "reward_mean": float(rw.loc[best].mean()), "reward_std": float(rw.loc[best].std(ddof=ddof)),
+            "reward_lo": lo, "reward_hi": hi,
             "goals_mean": float(gl.loc[best].mean()), "goals_std": float(gl.loc[best].std(ddof=ddof)),
             "final_step": int(last), "final_reward_mean": float(rw.loc[last].mean()),
             "final_goals_mean": float(gl.loc[last].mean()),

@@ -103,6 +103,12 @@ def _fmt_float(x, nd: int = 2) -> str:
     return f"{float(x):,.{nd}f}"
 
 
+def _fmt_interval(lo, hi, nd: int = 2) -> str:
+    if lo is None or hi is None or pd.isna(lo) or pd.isna(hi):
+        return "–"
+    return f"[{float(lo):,.{nd}f}, {float(hi):,.{nd}f}]"
+
+
 def _fmt_pct(ours, ref) -> str:
     if pd.isna(ours) or pd.isna(ref) or ref == 0:
         return "–"
@@ -251,20 +257,23 @@ def scaling_comparison_table(scaling: pd.DataFrame, envs: Sequence[str] = STATIC
 
 def dyn_stats_table(dyn: pd.DataFrame) -> Table:
     """Table dyn_stats from :func:`.statistics.dynamic_statistics`."""
-    headers = [*_CFG_HEADERS, ("Seeds", "Seeds"), ("Steps", "Steps"), ("Reward mean", "Reward mean"),
-               ("Reward std.", "Reward std."), ("Solved mean", "Solved mean"), ("Solved std.", "Solved std."),
-               ("Final reward", "Final reward"), ("Final solved", "Final solved")]
+    headers = [*_CFG_HEADERS, ("Seeds", "Seeds"), ("Iterations", "Iterations"), ("Steps", "Steps"),
+               ("Reward mean", "Reward mean"), ("Reward 95% CI", "Reward 95\\% CI"), ("Reward std.", "Reward std."),
+               ("Solved mean", "Solved mean"), ("Solved std.", "Solved std."), ("Final reward", "Final reward"),
+               ("Final solved", "Final solved")]
     cells, groups = [], []
     for _, r in dyn.iterrows():
         cells.append([*_cfg_cells(r["arch"], r["size_label"], r["params"]), str(int(r["n_runs"])),
-                      _fmt_int(r["best_step"]), _fmt_float(r["reward_mean"]), _fmt_float(r["reward_std"]),
+                      _fmt_int(r["final_step"]), _fmt_int(r["best_step"]), _fmt_float(r["reward_mean"]),
+                      _fmt_interval(r["reward_lo"], r["reward_hi"]), _fmt_float(r["reward_std"]),
                       _fmt_float(r["goals_mean"]), _fmt_float(r["goals_std"]),
                       _fmt_float(r["final_reward_mean"]), _fmt_float(r["final_goals_mean"])])
         groups.append(r["arch"])
     bold = [[False] * len(headers) for _ in cells]
     cap = ("Dynamic world: the evaluation step with the highest mean (over seeds) eval reward, and "
            "the mean and std (ddof=0, over seeds) of the eval reward and of the number of eval "
-           "episodes that reached the goal at that step; final = last evaluation.")
+           "episodes that reached the goal at that step, with the 95% t-interval of the mean reward; "
+           "iterations and final = the last evaluation all seeds reached.")
     return Table("dyn_stats", cap, headers, cells, bold, groups, dyn)
 
 
@@ -276,8 +285,11 @@ def dyn_stats_comparison_table(dyn: pd.DataFrame) -> Table:
     m["params"] = m["params"].fillna(m["params_paper"])
     m = order_configs(m)
     headers = [*_CFG_HEADERS, ("Config. (paper)", "Config. (paper)"),
+               ("Seeds", "Seeds"), ("Seeds (paper)", "Seeds (paper)"),
+               ("Iterations", "Iterations"), ("Iterations (paper)", "Iterations (paper)"),
                ("Steps", "Steps"), ("Steps (paper)", "Steps (paper)"),
                ("Reward mean", "Reward mean"), ("Reward mean (paper)", "Reward mean (paper)"),
+               ("Reward 95% CI", "Reward 95\\% CI"),
                ("Reward std.", "Reward std."), ("Reward std. (paper)", "Reward std. (paper)"),
                ("Solved mean", "Solved mean"), ("Solved mean (paper)", "Solved mean (paper)"),
                ("Solved std.", "Solved std."), ("Solved std. (paper)", "Solved std. (paper)")]
@@ -285,14 +297,18 @@ def dyn_stats_comparison_table(dyn: pd.DataFrame) -> Table:
     for _, r in m.iterrows():
         cells.append([*_cfg_cells(r["arch"], r["size_label"], r["params"]),
                       str(r["size_label_paper"]) if not pd.isna(r.get("size_label_paper")) else "–",
+                      _fmt_int(r.get("n_runs")), _fmt_int(r.get("n_runs_paper")),
+                      _fmt_int(r.get("final_step")), _fmt_int(r.get("final_step_paper")),
                       _fmt_int(r.get("best_step")), _fmt_int(r.get("best_step_paper")),
                       _fmt_float(r.get("reward_mean")), _fmt_float(r.get("reward_mean_paper")),
+                      _fmt_interval(r.get("reward_lo"), r.get("reward_hi")),
                       _fmt_float(r.get("reward_std")), _fmt_float(r.get("reward_std_paper")),
                       _fmt_float(r.get("goals_mean")), _fmt_float(r.get("goals_mean_paper")),
                       _fmt_float(r.get("goals_std")), _fmt_float(r.get("goals_std_paper"))])
         groups.append(r["arch"])
     bold = [[False] * len(headers) for _ in cells]
-    cap = "Dynamic world beside the paper's Table dyn_stats (10 seeds, 100,000 iterations)."
+    cap = ("Dynamic world beside the paper's Table dyn_stats; iterations = the last evaluation all "
+           "seeds reached; the interval is the 95% t-interval of the mean reward over seeds.")
     return Table("dyn_stats_vs_paper", cap, headers, cells, bold, groups, m)
 
 
