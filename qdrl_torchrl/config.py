@@ -169,7 +169,7 @@ def check_key(key: str) -> None:
 def check_overrides(overrides: list[str], conf_dir: Path = CONF_DIR) -> None:
     """Reject malformed overrides, unknown keys and unknown config-group choices."""
     from hydra.core.override_parser.overrides_parser import OverridesParser
-    from hydra.errors import OverrideParseException
+    from hydra.errors import HydraException, OverrideParseException
 
     parser = OverridesParser.create()
     groups = user_groups(conf_dir)
@@ -191,7 +191,10 @@ def check_overrides(overrides: list[str], conf_dir: Path = CONF_DIR) -> None:
             continue
         allowed = group_options(key, conf_dir)
         if override.is_sweep_override():
-            values = list(override.sweep_string_iterator())
+            try:
+                values = list(override.sweep_string_iterator())
+            except HydraException:  # glob(): Hydra matches it against the group's options itself
+                continue
         else:
             values = [str(override.value())]
         for value in values:

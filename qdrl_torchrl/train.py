@@ -226,25 +226,76 @@ def command_line_overrides(argv: list[str]) -> list[str]:
 
 
 def check_command_line(argv: list[str]) -> None:
-    """Refuse bad overrides before Hydra runs: malformed, unknown keys and choices, and (for a
-    single run) anything that does not compose or check, so the error is one line."""
+    """Refuse bad overrides before Hydra runs: malformed, unknown keys and choices, and anything
+    that does not compose or check, so the error is one line. A multirun (``-m``) is checked one
+    value at a time: each value of each sweep once, the other sweeps at their first value."""
     overrides = command_line_overrides(argv)
     check_overrides(overrides)
-    if any(arg.startswith("-") for arg in argv):
-        return  # -m, --help, --cfg ...: Hydra's own modes
+    flags = [arg for arg in argv if arg.startswith("-")]
+    if not flags:
+        runs = [overrides]
+    elif set(flags) <= {"-m", "--multirun"}:
+        runs = sweep_probes(overrides)
+    else:
+        return  # --help, --cfg, ...: Hydra's own modes
     from hydra import compose, initialize_config_dir
 
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        for probe in runs:
+            try:
+                cfg = compose("config", overrides=probe)
+            except Exception as exc:  # Hydra's composition errors
+                raise ConfigError(one_line(exc, probe)) from None
+            to_config(cfg)
+
+
+def sweep_probes(overrides: list[str]) -> list[list[str]]:
+    """Single-run override lists that between them hold every value of every sweep override
+    (``a=1,2 b=x,y`` -> ``[a=1 b=x], [a=2 b=x], [a=1 b=y]``): as many composes as values, not
+    the product. A sweep whose values need Hydra's config loader (``glob()``) is left to Hydra."""
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+    from hydra.errors import HydraException
+
+    parser = OverridesParser.create()
+    choices: list[list[str]] = []
+    for text in overrides:
+        (override,) = parser.parse_overrides([text])
+        if not override.is_sweep_override():
+            choices.append([text])
+            continue
+        try:
+            values = list(dict.fromkeys(override.sweep_string_iterator()))
+        except HydraException:
+            values = []
+        # a value that does not parse back as key=value (quoting) is left to Hydra, not refused
+        texts = [f"{override.get_key_element()}={v}" for v in values]
+        texts = [t for t in texts if _parses(parser, t)]
+        if texts:
+            choices.append(texts)
+    first = [c[0] for c in choices]
+    probes = [first]
+    for i, texts in enumerate(choices):
+        probes += [[*first[:i], t, *first[i + 1:]] for t in texts[1:]]
+    return probes
+
+
+def _parses(parser, text: str) -> bool:
+    from hydra.errors import OverrideParseException
+
     try:
-        with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
-            cfg = compose("config", overrides=overrides)
-    except Exception as exc:  # Hydra's composition errors
-        raise ConfigError(one_line(exc)) from None
-    to_config(cfg)
+        (override,) = parser.parse_overrides([text])
+    except OverrideParseException:
+        return False
+    return not override.is_sweep_override()
 
 
-def one_line(exc: Exception) -> str:
+def one_line(exc: Exception, overrides: list[str] = ()) -> str:
     """Hydra's "Error merging override k=v" + OmegaConf's reason as one line."""
     text = f"{exc}\n{exc.__cause__}" if exc.__cause__ is not None else str(exc)
+    if "Could not override 'circuit'" in text:  # only arch=pqc has a circuit group
+        given = next((o for o in overrides if o.lstrip("+").startswith("circuit=")), "circuit=...")
+        return (f"{given.lstrip('+')} needs arch=pqc: the other archs have their circuit built in; "
+                f"expected arch=pqc {given.lstrip('+')}")
     lines = [ln.strip() for ln in text.strip().splitlines() if ln.strip() and not ln.startswith(" ")]
     if len(lines) > 1 and lines[0].startswith("Error merging override "):
         return f"{lines[0].removeprefix('Error merging override ')} is not allowed: {lines[1]}"

@@ -153,7 +153,19 @@ def test_bad_overrides_are_named(overrides, message):
 def test_good_overrides_pass():
     check_overrides(["arch=pqc1", "layers=36", "env=5x5", "hydra/launcher=slurm", "+sweep=smoke",
                      "arch=nn,pqc1", "seed=range(0,3)", "algo.eps.every=500", "paper_sizes.pqc1=3",
-                     "hydra.launcher.n_jobs=2", "+model=pqc1-L36"])
+                     "hydra.launcher.n_jobs=2", "+model=pqc1-L36", "env=glob(3*)"])
+
+
+def test_a_multirun_is_probed_once_per_value_not_per_combination():
+    from qdrl_torchrl.train import sweep_probes
+
+    assert sweep_probes(["a=1,2", "+b=x,y,x", "c=3", "d=range(0,2)"]) == [
+        ["a=1", "+b=x", "c=3", "d=0"],
+        ["a=2", "+b=x", "c=3", "d=0"],
+        ["a=1", "+b=y", "c=3", "d=0"],
+        ["a=1", "+b=x", "c=3", "d=1"],
+    ]
+    assert sweep_probes(["env=glob(3*)", "seed=1"]) == [["seed=1"]]  # glob() is Hydra's to match
 
 
 def test_unknown_key_in_a_saved_config_is_refused():

@@ -26,6 +26,11 @@ BAD_INPUT = [
     (["algo.loss=mse"], "algo.loss='mse' is not allowed; expected one of huber, l2"),
     (["layers=[1,"], "malformed override"),
     (["seed=abc"], "seed=abc is not allowed"),
+    (["arch=pqc1", "circuit=hea"], "circuit=hea needs arch=pqc"),
+    # a multirun is checked value by value before Hydra launches anything
+    (["-m", "seed=1,2", "layers=3,abc"], "layers=abc is not allowed"),
+    (["-m", "arch=nn", "units=[8,8],[8,x]"], "units=[8,x] is not allowed"),
+    (["-m", "arch=pqc1,pqc", "circuit=hea"], "circuit=hea needs arch=pqc"),
 ]
 
 

@@ -190,7 +190,7 @@ def train(cfg: Config, run_dir: Path) -> dict:
         now = time.perf_counter()
         rate = (state.iteration - line_it0) / max(now - line_t0, 1e-9)
         print(f"iteration {state.iteration}/{cfg.max_iterations} "
-              f"({100 * state.iteration / cfg.max_iterations:.0f}%): {rate:.0f} steps/s, "
+              f"({100 * state.iteration / cfg.max_iterations:.0f}%): {rate:.3g} steps/s, "
               f"eps {float(egreedy.eps):.3f}, last eval reward {state.last_eval_reward:.2f}",
               file=sys.stderr, flush=True)
         line_t0, line_it0 = now, state.iteration
