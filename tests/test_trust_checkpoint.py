@@ -119,7 +119,8 @@ def test_disk_full_while_writing_a_checkpoint(tmp_path, monkeypatch):
     real_fsync = os.fsync
 
     def fsync(fd):
-        if os.readlink(f"/proc/self/fd/{fd}").endswith(".checkpoint.pt.tmp"):
+        name = Path(os.readlink(f"/proc/self/fd/{fd}")).name
+        if name.startswith(".checkpoint.pt.") and name.endswith(".tmp"):  # its temporary file
             raise OSError(errno.ENOSPC, "No space left on device")
         real_fsync(fd)
 

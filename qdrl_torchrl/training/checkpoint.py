@@ -13,9 +13,7 @@ checked key by key and shape by shape against the model the run's config builds.
 
 from __future__ import annotations
 
-import errno
 import io
-import os
 import pickle
 import random
 from pathlib import Path
@@ -24,6 +22,7 @@ import numpy as np
 import torch
 
 from qdrl_torchrl.config import ConfigError
+from qdrl_torchrl.training.run_files import RunFileError, write_atomic
 
 SECTIONS = ("loss_module", "optimizer", "buffer", "target_updater_counter", "loop", "env_snapshot", "rng")
 _ARRAY = "__ndarray__"  # marks a numpy array stored as a tensor
@@ -88,20 +87,10 @@ def save_checkpoint(path: Path, *, loss_module, optimizer, buffer, target_update
     # pos" error, a plain file write with ENOSPC.
     data = io.BytesIO()
     torch.save(payload, data)
-    tmp = path.with_name(f".{path.name}.tmp")  # one writer per run dir (the run lock)
     try:
-        with open(tmp, "wb") as fh:
-            fh.write(data.getbuffer())
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except OSError as exc:
-        tmp.unlink(missing_ok=True)
-        if exc.errno == errno.ENOSPC:
-            raise CheckpointError(f"no space left on {path.parent} while writing checkpoint {path.name} "
-                                  "(the previous one is kept); free some space and rerun the same command "
-                                  "to resume") from None
-        raise
+        write_atomic(path, data.getbuffer())
+    except RunFileError as exc:  # a full disk: one line, the previous checkpoint kept
+        raise CheckpointError(str(exc)) from None
 
 
 def load_checkpoint(path: Path) -> dict:

@@ -60,22 +60,23 @@ def umask_mode() -> int:
     return 0o666 & ~mask
 
 
-def write_atomic(path: Path, text: str) -> None:
-    """Write ``text`` to ``path`` so that readers see the old file or the whole new one."""
+def write_atomic(path: Path, data: str | bytes | memoryview) -> None:
+    """Write ``data`` (text, or bytes such as a checkpoint) to ``path`` so that readers see the
+    old file or the whole new one: a crash or a full disk mid-write keeps the old one."""
     path = Path(path)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
         os.fchmod(fd, umask_mode())
-        with os.fdopen(fd, "w") as fh:
-            fh.write(text)
+        with os.fdopen(fd, "w" if isinstance(data, str) else "wb") as fh:
+            fh.write(data)
             fh.flush()
             os.fsync(fh.fileno())
         os.replace(tmp, path)
     except BaseException as exc:
         Path(tmp).unlink(missing_ok=True)
         if isinstance(exc, OSError) and exc.errno == errno.ENOSPC:
-            raise RunFileError(f"no space left on {path.parent} while writing {path.name}; free some space "
-                               "and rerun the same command to resume") from None
+            raise RunFileError(f"no space left on {path.parent} while writing {path.name} (the previous one "
+                               "is kept); free some space and rerun the same command to resume") from None
         raise
 
 
