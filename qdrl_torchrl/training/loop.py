@@ -137,13 +137,12 @@ def train(cfg: Config, run_dir: Path) -> dict:
                              max_episode_steps=max_steps, progress_margin=world.progress_margin,
                              device=cfg.device)
     agent = build_agent(cfg, env)
-    actor, egreedy, loss_module = agent.actor, agent.egreedy, agent.loss_module
-    target_updater, optimizer, n_params = agent.target_updater, agent.optimizer, agent.n_params
+    actor, egreedy = agent.actor, agent.egreedy
     buffer = make_replay_buffer(algo.buffer_size, algo.batch_size)
 
     state = LoopState()
     checkpoint_path = run_dir / CHECKPOINT
-    payload = ckpt.load_checked(checkpoint_path, loss_module) if checkpoint_path.is_file() else None
+    payload = ckpt.load_checked(checkpoint_path, agent.loss_module) if checkpoint_path.is_file() else None
     if payload is None:
         env.set_seed(cfg.seed)
     elif payload["env_snapshot"] is not None:
@@ -152,8 +151,8 @@ def train(cfg: Config, run_dir: Path) -> dict:
     collector = make_collector(env, agent.policy, init_random_frames=random_frames,
                                total_frames=random_frames + cfg.max_iterations + 1)
     if payload is not None:
-        state = LoopState(**ckpt.restore_checkpoint(payload, optimizer=optimizer, buffer=buffer,
-                                                    target_updater=target_updater))
+        state = LoopState(**ckpt.restore_checkpoint(payload, optimizer=agent.optimizer, buffer=buffer,
+                                                    target_updater=agent.target_updater))
         truncate_scalars(run_dir / "scalars", state.iteration)
         print(f"resuming from {checkpoint_path} at iteration {state.iteration}", flush=True)
     logger = CSVLogger(exp_name=".", log_dir=str(run_dir))
@@ -200,13 +199,7 @@ def train(cfg: Config, run_dir: Path) -> dict:
             if payload is None:
                 if lines:
                     print(f"random warm-up: {cfg.init_random_frames} steps", file=sys.stderr, flush=True)
-                t0 = time.perf_counter()
-                for _ in range(cfg.init_random_frames):
-                    buffer.extend(next(frames))
-                    bar.update(1)
-                    if stop.signum is not None:  # nothing to checkpoint yet: a rerun starts over
-                        raise Interrupted(stop.signum, None)
-                state.phase_s["env"] += time.perf_counter() - t0
+                state.phase_s["env"] += random_warm_up(frames, buffer, cfg.init_random_frames, bar, stop)
                 run_eval(0)
                 if mode == "single-deterministic" and not check_deterministic(
                         eval_env, actor, max_steps=max_steps, seed=eval_seed(cfg.seed, 0)):
@@ -226,16 +219,11 @@ def train(cfg: Config, run_dir: Path) -> dict:
                 buffer.extend(step)
                 t1 = time.perf_counter()
                 # 2. learn: one gradient step on 64 uniformly sampled transitions
-                loss = loss_module(buffer.sample())["loss"]
-                optimizer.zero_grad(set_to_none=True)
-                loss.backward()
-                optimizer.step()
-                target_updater.step()
+                state.window_loss.append(dqn_update(agent, buffer.sample()))
                 t2 = time.perf_counter()
                 state.phase_s["env"] += t1 - t0
                 state.phase_s["learn"] += t2 - t1
                 state.iteration += 1
-                state.window_loss.append(loss.item())
                 episode_ended = bool(step["next", "done"].any())
                 if episode_ended:
                     state.episodes += 1
@@ -248,14 +236,7 @@ def train(cfg: Config, run_dir: Path) -> dict:
                 if state.iteration % cfg.log_every == 0 or state.solved or state.iteration == cfg.max_iterations:
                     now = time.perf_counter()
                     state.elapsed_s = now - start
-                    logger.log_scalar("train/loss", float(np.mean(state.window_loss)), step=state.iteration)
-                    logger.log_scalar("train/epsilon", float(egreedy.eps), step=state.iteration)
-                    logger.log_scalar("time/steps_per_s",
-                                      (state.iteration - state.window_it0) / max(now - window_t0, 1e-9),
-                                      step=state.iteration)
-                    logger.log_scalar("time/wall_s", state.elapsed_s, step=state.iteration)
-                    for phase, seconds in state.phase_s.items():
-                        logger.log_scalar(f"time/{phase}_s", seconds, step=state.iteration)
+                    log_window(logger, state, float(egreedy.eps), seconds=now - window_t0)
                     bar.set_postfix(eps=f"{float(egreedy.eps):.3f}", eval=f"{state.last_eval_reward:.2f}",
                                     refresh=False)
                     state.window_loss, state.window_it0, window_t0 = [], state.iteration, now
@@ -269,16 +250,54 @@ def train(cfg: Config, run_dir: Path) -> dict:
                 # signal waits for the next episode end for the same reason.
                 due = state.iteration - state.last_checkpoint >= max(1, cfg.checkpoint_every - max_steps)
                 if episode_ended and (due or stop.signum is not None):
-                    save(state, start, loss_module, optimizer, buffer, target_updater, env, checkpoint_path)
+                    save(state, start, agent, buffer, env, checkpoint_path)
                     if stop.signum is not None:
                         raise Interrupted(stop.signum, state.iteration)
             # The final checkpoint is for `qdrl_torchrl.evaluate`; the run's summary marks it complete.
-            save(state, start, loss_module, optimizer, buffer, target_updater, env, checkpoint_path)
+            save(state, start, agent, buffer, env, checkpoint_path)
     finally:
         bar.close()
         collector.shutdown()
         eval_env.close()
     state.elapsed_s = time.perf_counter() - start
+    return summary_of(state, cfg, agent.n_params, mode)
+
+
+def random_warm_up(frames, buffer, n_frames: int, bar, stop: StopRequest) -> float:
+    """Fill the replay buffer with ``n_frames`` random steps; returns the seconds it took."""
+    t0 = time.perf_counter()
+    for _ in range(n_frames):
+        buffer.extend(next(frames))
+        bar.update(1)
+        if stop.signum is not None:  # nothing to checkpoint yet: a rerun starts over
+            raise Interrupted(stop.signum, None)
+    return time.perf_counter() - t0
+
+
+def dqn_update(agent: Agent, batch) -> float:
+    """One double-DQN gradient step on ``batch`` and the target network's update; the loss."""
+    loss = agent.loss_module(batch)["loss"]
+    agent.optimizer.zero_grad(set_to_none=True)
+    loss.backward()
+    agent.optimizer.step()
+    agent.target_updater.step()
+    return loss.item()
+
+
+def log_window(logger, state: LoopState, eps: float, seconds: float) -> None:
+    """The train/* and time/* scalars of the log window that ends at ``state.iteration``."""
+    step = state.iteration
+    logger.log_scalar("train/loss", float(np.mean(state.window_loss)), step=step)
+    logger.log_scalar("train/epsilon", eps, step=step)
+    logger.log_scalar("time/steps_per_s", (step - state.window_it0) / max(seconds, 1e-9), step=step)
+    logger.log_scalar("time/wall_s", state.elapsed_s, step=step)
+    for phase, phase_seconds in state.phase_s.items():
+        logger.log_scalar(f"time/{phase}_s", phase_seconds, step=step)
+
+
+def summary_of(state: LoopState, cfg: Config, n_params: int, mode: str) -> dict:
+    """What ``train`` returns (the run's ``summary.json`` without its labels)."""
+    world = cfg.env
     return {
         "params": n_params,
         "solved": state.solved,
@@ -297,10 +316,9 @@ def train(cfg: Config, run_dir: Path) -> dict:
     }
 
 
-def save(state: LoopState, start: float, loss_module, optimizer, buffer, target_updater, env,
-         path: Path) -> None:
+def save(state: LoopState, start: float, agent: Agent, buffer, env, path: Path) -> None:
     state.elapsed_s = time.perf_counter() - start
     state.last_checkpoint = state.iteration
-    ckpt.save_checkpoint(path, loss_module=loss_module, optimizer=optimizer, buffer=buffer,
-                         target_updater=target_updater, loop_state=dict(state.__dict__),
+    ckpt.save_checkpoint(path, loss_module=agent.loss_module, optimizer=agent.optimizer, buffer=buffer,
+                         target_updater=agent.target_updater, loop_state=dict(state.__dict__),
                          env_snapshot=snapshot_wrapper(env).last_reset_snapshot)
