@@ -153,3 +153,20 @@ def test_wall_clock_interpolated_and_phase_s_from_summary(tmp_path):
     r = data.runs.iloc[0]
     assert r["train_s_per_1k"] == pytest.approx(16.0 / 2000 * 1000)
     assert r["eval_s_per_1k"] == pytest.approx(2.0)
+    assert math.isnan(r["cpu_s_per_1k"])  # a run from before time/cpu_s
+
+
+def test_cpu_seconds_from_the_summary_else_the_last_logged_value(tmp_path):
+    import json
+
+    done = write_run(tmp_path, "3x3", "nn", "16x8", 0, [-2, -1, 11], units=[16, 8], params=227,
+                     eval_every=1000, max_iterations=4000, threshold=10.5)
+    summ = json.loads((done / "summary.json").read_text())
+    (done / "summary.json").write_text(json.dumps({**summ, "cpu_time_s": 30.0}))
+    (done / "scalars" / "time" / "cpu_s.csv").write_text("1000,5\n2000,29\n")
+    stopped = write_run(tmp_path, "3x3", "nn", "16x8", 1, [-2, -1], units=[16, 8], params=227,
+                        eval_every=1000, max_iterations=4000, threshold=10.5, summary=False)
+    (stopped / "scalars" / "time" / "cpu_s.csv").write_text("500,4\n1000,9\n")
+    runs = load_sweep(tmp_path, include_incomplete=True).runs.set_index("seed")
+    assert runs.loc[0, "cpu_s_per_1k"] == pytest.approx(30.0 / summ["iterations"] * 1000)
+    assert runs.loc[1, "cpu_s_per_1k"] == pytest.approx(9.0)  # 9 s over its 1,000 iterations

@@ -13,10 +13,10 @@ from qdrl_torchrl.config import CONF_DIR
 from qdrl_torchrl.train import run
 
 SUMMARY_KEYS = {"arch", "env", "size", "params", "seed", "solved", "steps_to_solve", "best_eval_reward",
-                "iterations", "wall_time_s", "complete", "best_eval_iteration", "best_eval_goals",
+                "iterations", "wall_time_s", "cpu_time_s", "complete", "best_eval_iteration", "best_eval_goals",
                 "final_eval_reward", "max_iterations"}
 SCALARS = ["eval/reward_mean", "eval/reward_std", "eval/goals", "eval/episode_length_mean", "train/loss",
-           "train/epsilon", "time/steps_per_s", "time/wall_s", "time/env_s", "time/learn_s", "time/eval_s"]
+           "train/epsilon", "time/steps_per_s", "time/wall_s", "time/cpu_s", "time/env_s", "time/learn_s", "time/eval_s"]
 # paper Tables conf_nn, conf_pqc (docs/PAPER.md section 5): parameter counts of the configurations the smoke runs use
 SMOKE = {
     ("3x3", "nn"): (["units=[16,8]"], 227),

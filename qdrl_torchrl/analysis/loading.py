@@ -102,6 +102,7 @@ RUN_COLUMNS = [
     "s_per_1k",  # wall-clock seconds per 1,000 training iterations (whole run, evals included)
     "train_s_per_1k",  # (time/env_s + time/learn_s) per 1,000 iterations (NaN if not logged)
     "eval_s_per_1k",  # time/eval_s per 1,000 iterations (NaN if not logged)
+    "cpu_s_per_1k",  # the process's CPU seconds (summary, else time/cpu_s) per 1,000 iterations
     "solved_threshold", "eval_every", "eval_episodes", "eval_mode",
     "n_evals",  # evaluation points logged
     "python_version", "torch_version", "torchrl_version", "started",
@@ -322,7 +323,8 @@ _SUMMARY_TYPES = {
     "arch": "str", "env": "str", "size": "str", "layers": "int", "units": "units", "seed": "int",
     "params": "int", "solved": "bool", "steps_to_solve": "number", "best_eval_reward": "number",
     "best_eval_iteration": "number", "best_eval_goals": "number", "final_eval_reward": "number",
-    "iterations": "number", "max_iterations": "int", "wall_time_s": "number", "phase_s": "dict",
+    "iterations": "number", "max_iterations": "int", "wall_time_s": "number", "cpu_time_s": "number",
+    "phase_s": "dict",
     "eval_mode": "str",
 }
 _CONFIG_TYPES = {
@@ -421,6 +423,9 @@ def load_run(run_dir: str | Path, root: str | Path | None = None) -> tuple[dict,
         return total / iterations * 1000.0 if iterations and iterations > 0 and not math.isnan(total) else math.nan
 
     env_s, learn_s, eval_s = (_last_value(sc_dir / f"time/{n}_s.csv") for n in ("env", "learn", "eval"))
+    cpu_time = _num(s.get("cpu_time_s")) if complete else math.nan
+    if math.isnan(cpu_time):  # an incomplete run, or a complete one from before time/cpu_s
+        cpu_time = _last_value(sc_dir / "time/cpu_s.csv")
     phase = s.get("phase_s") if isinstance(s.get("phase_s"), dict) else {}
     if phase:  # the summary's final per-phase seconds, when it has them, beat the last logged ones
         env_s, learn_s, eval_s = (_num(phase.get(n, v)) for n, v in
@@ -462,6 +467,7 @@ def load_run(run_dir: str | Path, root: str | Path | None = None) -> tuple[dict,
         "max_iterations": _num(max_it),
         "wall_time_s": wall_time,
         "s_per_1k": per_1k(wall_time),
+        "cpu_s_per_1k": per_1k(cpu_time),
         "train_s_per_1k": per_1k(env_s + learn_s),
         "eval_s_per_1k": per_1k(eval_s),
         "solved_threshold": _num(threshold),

@@ -254,11 +254,11 @@ def wallclock_statistics(runs: pd.DataFrame) -> pd.DataFrame:
     """Wall-clock cost per configuration: seconds per 1,000 training iterations.
 
     Columns: env, arch, arch_label, size_label, params, n_runs, s_per_1k (mean over runs),
-    s_per_1k_std (ddof=0), train_s_per_1k, eval_s_per_1k (means; NaN if not logged),
-    total_hours (sum of the runs' wall time).
+    s_per_1k_std (ddof=0), train_s_per_1k, eval_s_per_1k, cpu_s_per_1k (the processes' CPU
+    seconds; means; NaN if not logged), total_hours (sum of the runs' wall time).
     """
     cols = ["env", "arch", "arch_label", "size_label", "params", "n_runs", "s_per_1k",
-            "s_per_1k_std", "train_s_per_1k", "eval_s_per_1k", "total_hours"]
+            "s_per_1k_std", "train_s_per_1k", "eval_s_per_1k", "cpu_s_per_1k", "total_hours"]
     if runs.empty:
         return pd.DataFrame(columns=cols)
     rows = []
@@ -268,6 +268,6 @@ def wallclock_statistics(runs: pd.DataFrame) -> pd.DataFrame:
             "params": g["params"].iloc[0], "n_runs": len(g),
             "s_per_1k": g["s_per_1k"].mean(), "s_per_1k_std": g["s_per_1k"].std(ddof=0),
             "train_s_per_1k": g["train_s_per_1k"].mean(), "eval_s_per_1k": g["eval_s_per_1k"].mean(),
-            "total_hours": g["wall_time_s"].sum() / 3600.0,
+            "cpu_s_per_1k": g["cpu_s_per_1k"].mean(), "total_hours": g["wall_time_s"].sum() / 3600.0,
         })
     return order_configs(pd.DataFrame(rows, columns=cols))

@@ -57,6 +57,9 @@ class LoopState:
     last_eval_reward: float | None = None
     episodes: int = 0
     elapsed_s: float = 0.0
+    # CPU seconds of the process (all its threads): on a shared machine the honest cost, where
+    # wall-clock seconds also count the time other jobs held the cores
+    cpu_s: float = 0.0
     phase_s: dict = field(default_factory=lambda: {"env": 0.0, "learn": 0.0, "eval": 0.0})
     last_checkpoint: int = 0
     # the loss averaging window since the last log line (a resumed run continues it)
@@ -182,6 +185,7 @@ def train(cfg: Config, run_dir: Path) -> dict:
             logger.log_scalar(f"eval/{name}", value, step=iteration)
 
     start = time.perf_counter() - state.elapsed_s
+    cpu_start = time.process_time() - state.cpu_s
     line_t0, line_it0 = time.perf_counter(), state.iteration
 
     def progress_line() -> None:
@@ -235,7 +239,7 @@ def train(cfg: Config, run_dir: Path) -> dict:
                     run_eval(state.iteration)
                 if state.iteration % cfg.log_every == 0 or state.solved or state.iteration == cfg.max_iterations:
                     now = time.perf_counter()
-                    state.elapsed_s = now - start
+                    state.elapsed_s, state.cpu_s = now - start, time.process_time() - cpu_start
                     log_window(logger, state, float(egreedy.eps), seconds=now - window_t0)
                     bar.set_postfix(eps=f"{float(egreedy.eps):.3f}", eval=f"{state.last_eval_reward:.2f}",
                                     refresh=False)
@@ -250,16 +254,16 @@ def train(cfg: Config, run_dir: Path) -> dict:
                 # signal waits for the next episode end for the same reason.
                 due = state.iteration - state.last_checkpoint >= max(1, cfg.checkpoint_every - max_steps)
                 if episode_ended and (due or stop.signum is not None):
-                    save(state, start, agent, buffer, env, checkpoint_path)
+                    save(state, start, cpu_start, agent, buffer, env, checkpoint_path)
                     if stop.signum is not None:
                         raise Interrupted(stop.signum, state.iteration)
             # The final checkpoint is for `qdrl_torchrl.evaluate`; the run's summary marks it complete.
-            save(state, start, agent, buffer, env, checkpoint_path)
+            save(state, start, cpu_start, agent, buffer, env, checkpoint_path)
     finally:
         bar.close()
         collector.shutdown()
         eval_env.close()
-    state.elapsed_s = time.perf_counter() - start
+    state.elapsed_s, state.cpu_s = time.perf_counter() - start, time.process_time() - cpu_start
     return summary_of(state, cfg, agent.n_params, mode)
 
 
@@ -291,6 +295,7 @@ def log_window(logger, state: LoopState, eps: float, seconds: float) -> None:
     logger.log_scalar("train/epsilon", eps, step=step)
     logger.log_scalar("time/steps_per_s", (step - state.window_it0) / max(seconds, 1e-9), step=step)
     logger.log_scalar("time/wall_s", state.elapsed_s, step=step)
+    logger.log_scalar("time/cpu_s", state.cpu_s, step=step)
     for phase, phase_seconds in state.phase_s.items():
         logger.log_scalar(f"time/{phase}_s", phase_seconds, step=step)
 
@@ -310,14 +315,15 @@ def summary_of(state: LoopState, cfg: Config, n_params: int, mode: str) -> dict:
         "iterations": state.iteration,
         "max_iterations": cfg.max_iterations,
         "wall_time_s": state.elapsed_s,
+        "cpu_time_s": state.cpu_s,
         "episodes": state.episodes,
         "eval_mode": mode,
         "phase_s": dict(state.phase_s),
     }
 
 
-def save(state: LoopState, start: float, agent: Agent, buffer, env, path: Path) -> None:
-    state.elapsed_s = time.perf_counter() - start
+def save(state: LoopState, start: float, cpu_start: float, agent: Agent, buffer, env, path: Path) -> None:
+    state.elapsed_s, state.cpu_s = time.perf_counter() - start, time.process_time() - cpu_start
     state.last_checkpoint = state.iteration
     ckpt.save_checkpoint(path, loss_module=agent.loss_module, optimizer=agent.optimizer, buffer=buffer,
                          target_updater=agent.target_updater, loop_state=dict(state.__dict__),
