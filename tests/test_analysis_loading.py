@@ -167,6 +167,9 @@ def test_cpu_seconds_from_the_summary_else_the_last_logged_value(tmp_path):
     stopped = write_run(tmp_path, "3x3", "nn", "16x8", 1, [-2, -1], units=[16, 8], params=227,
                         eval_every=1000, max_iterations=4000, threshold=10.5, summary=False)
     (stopped / "scalars" / "time" / "cpu_s.csv").write_text("500,4\n1000,9\n")
+    meta = json.loads((stopped / "meta.json").read_text())
+    (stopped / "meta.json").write_text(json.dumps({**meta, "params": 227}))
     runs = load_sweep(tmp_path, include_incomplete=True).runs.set_index("seed")
     assert runs.loc[0, "cpu_s_per_1k"] == pytest.approx(30.0 / summ["iterations"] * 1000)
     assert runs.loc[1, "cpu_s_per_1k"] == pytest.approx(9.0)  # 9 s over its 1,000 iterations
+    assert runs.loc[1, "params"] == 227  # an incomplete run's parameter count, from meta.json

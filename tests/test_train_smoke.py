@@ -64,6 +64,7 @@ def test_short_run_writes_logs_and_summary(tmp_path, env, arch):
     assert saved.seed == 3 and saved.env.name == env and saved.arch.name == arch
     meta = json.loads((run_dir / "meta.json").read_text())
     assert meta["seed"] == 3 and meta["versions"]["torch"] and meta["versions"]["torchrl"]
+    assert meta["params"] == params  # known while the run goes, before its summary
     assert meta["eval_mode"] == ("batched" if env in ("dynamic", "cartpole") else "single-deterministic")
     for name in SCALARS:
         rows = [ln.split(",") for ln in (run_dir / "scalars" / f"{name}.csv").read_text().splitlines()]

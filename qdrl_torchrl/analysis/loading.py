@@ -332,7 +332,7 @@ _CONFIG_TYPES = {
     "max_iterations": "int", "env.max_iterations": "int", "env.solved_threshold": "number",
     "env.eval_every": "int", "env.eval_episodes": "int", "eval.every": "int", "eval.episodes": "int",
 }
-_META_TYPES = {"seed": "int", "versions": "dict", "eval_mode": "str", "started": "str"}
+_META_TYPES = {"seed": "int", "params": "int", "versions": "dict", "eval_mode": "str", "started": "str"}
 
 
 def _check_types(d: dict | None, types: dict[str, str], filename: str) -> None:
@@ -454,7 +454,7 @@ def load_run(run_dir: str | Path, root: str | Path | None = None) -> tuple[dict,
         "size_label": size_label(arch, layers, units, size),
         "layers": _num(layers),
         "units": tuple(int(u) for u in units) if units is not None else None,
-        "params": _num(s.get("params")),
+        "params": _num(_first(s.get("params"), _get(meta, "params"))),  # meta: runs still going
         "seed": seed if seed is None else int(seed),
         "solved": solved,
         "steps_to_solve": steps_to_solve,

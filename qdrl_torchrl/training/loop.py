@@ -37,7 +37,7 @@ from qdrl_torchrl.training.components import (
 )
 from qdrl_torchrl.training.environments import make_env, make_eval_env, snapshot_wrapper
 from qdrl_torchrl.training.evaluation import check_deterministic, eval_mode, eval_seed, evaluate
-from qdrl_torchrl.training.run_files import CHECKPOINT, remove_empty_dirs, truncate_scalars
+from qdrl_torchrl.training.run_files import CHECKPOINT, add_to_meta, remove_empty_dirs, truncate_scalars
 from qdrl_torchrl.training.schedule import epsilon_at
 from qdrl_torchrl.training.signals import Interrupted, StopRequest
 
@@ -140,6 +140,7 @@ def train(cfg: Config, run_dir: Path) -> dict:
                              max_episode_steps=max_steps, progress_margin=world.progress_margin,
                              device=cfg.device)
     agent = build_agent(cfg, env)
+    add_to_meta(run_dir, params=agent.n_params)
     actor, egreedy = agent.actor, agent.egreedy
     buffer = make_replay_buffer(algo.buffer_size, algo.batch_size)
 

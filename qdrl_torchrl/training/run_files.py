@@ -148,6 +148,15 @@ def make_meta(seed: int, name: str, eval_mode: str) -> dict:
     }
 
 
+def add_to_meta(run_dir: Path, **fields) -> None:
+    """Add what is known only once the run is built (its parameter count) to ``meta.json``, so
+    that a run still going, or stopped, shows it too."""
+    path = Path(run_dir) / META
+    meta = json.loads(path.read_text()) if path.is_file() else {}
+    if any(meta.get(k) != v for k, v in fields.items()):
+        write_json(path, {**meta, **fields})
+
+
 def remove_empty_dirs(run_dir: Path, names=("videos", "texts")) -> None:
     """Remove the empty folders TorchRL's CSVLogger makes for media this package never logs."""
     for name in names:
