@@ -203,3 +203,14 @@ def test_disk_full_while_writing_a_run_file_leaves_the_old_file_and_no_temporary
         run_files.write_json(target, {"complete": True})
     assert json.loads(target.read_text()) == {"complete": False}
     assert [p.name for p in tmp_path.iterdir()] == ["summary.json"]
+
+
+def test_meta_gets_the_parameter_count_and_a_broken_meta_is_one_line(tmp_path):
+    from qdrl_torchrl.training import run_files
+
+    run_files.write_json(tmp_path / "meta.json", {"seed": 3})
+    run_files.add_to_meta(tmp_path, params=227)
+    assert json.loads((tmp_path / "meta.json").read_text()) == {"seed": 3, "params": 227}
+    (tmp_path / "meta.json").write_bytes(b'{"seed": 3,')
+    with pytest.raises(run_files.RunFileError, match=r"meta.json is not valid JSON .*; expected the JSON object"):
+        run_files.add_to_meta(tmp_path, params=227)

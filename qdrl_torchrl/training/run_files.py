@@ -93,17 +93,22 @@ def read_summary(run_dir: Path) -> dict | None:
     path = Path(run_dir) / SUMMARY
     if not path.is_file():
         return None
-    fix = (f"expected the JSON object a finished run writes: delete {path} to resume the run from its "
-           "checkpoint (or fix the file)")
+    summary = read_json_object(path, fix=f"expected the JSON object a finished run writes: delete {path} "
+                                         "to resume the run from its checkpoint (or fix the file)")
+    return summary if summary.get("complete") is True else None
+
+
+def read_json_object(path: Path, fix: str) -> dict:
+    """The JSON object in ``path``, or a one-line ``RunFileError`` that ends with ``fix``."""
     try:
-        summary = json.loads(path.read_bytes().decode("utf-8"))
+        obj = json.loads(Path(path).read_bytes().decode("utf-8"))
     except UnicodeDecodeError:
         raise RunFileError(f"{path} is not UTF-8 text; {fix}") from None
     except json.JSONDecodeError as exc:
         raise RunFileError(f"{path} is not valid JSON ({exc.msg} at line {exc.lineno}); {fix}") from None
-    if not isinstance(summary, dict):
-        raise RunFileError(f"{path} holds a JSON {type(summary).__name__}, not an object; {fix}")
-    return summary if summary.get("complete") is True else None
+    if not isinstance(obj, dict):
+        raise RunFileError(f"{path} holds a JSON {type(obj).__name__}, not an object; {fix}")
+    return obj
 
 
 def command_as_typed() -> str:
@@ -152,7 +157,8 @@ def add_to_meta(run_dir: Path, **fields) -> None:
     """Add what is known only once the run is built (its parameter count) to ``meta.json``, so
     that a run still going, or stopped, shows it too."""
     path = Path(run_dir) / META
-    meta = json.loads(path.read_text()) if path.is_file() else {}
+    meta = read_json_object(path, fix=f"expected the JSON object a run writes at its start: delete {path} "
+                                      "and rerun to write it again") if path.is_file() else {}
     if any(meta.get(k) != v for k, v in fields.items()):
         write_json(path, {**meta, **fields})
 
