@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import dataclasses
 import secrets
+import shlex
 import sys
 from pathlib import Path
 
@@ -142,12 +143,24 @@ def check_resources(config) -> None:
     rd.check_memory(size, params, needed, rd.available_memory(config.device))
 
 
-def resume_hint(seed: int) -> str:
-    """The command that resumes this run: the one typed, with the seed if it was drawn."""
+def job_command() -> str:
+    """The command that runs this one run: as typed for a single run; for a job of a multirun,
+    whose process is the launcher's (a joblib worker, a SLURM job), the entry point with this
+    job's own overrides (``python -m qdrl_torchrl.train +model=nn-16x16 seed=3``)."""
+    from hydra.core.hydra_config import HydraConfig
+    from hydra.types import RunMode
+
     from qdrl_torchrl.training.run_files import command_as_typed
 
-    typed = command_as_typed()
-    return typed if any(a.startswith("seed=") for a in sys.argv[1:]) else f"{typed} seed={seed}"
+    if HydraConfig.initialized() and HydraConfig.get().mode == RunMode.MULTIRUN:
+        return shlex.join([sys.executable, "-m", "qdrl_torchrl.train", *HydraConfig.get().overrides.task])
+    return command_as_typed()
+
+
+def resume_hint(command: str, seed: int) -> str:
+    """The command that resumes this run: ``command``, with the seed if it was drawn."""
+    has_seed = any(arg.lstrip("+").startswith("seed=") for arg in shlex.split(command))
+    return command if has_seed else f"{command} seed={seed}"
 
 
 def run(cfg: DictConfig) -> dict | None:
@@ -178,7 +191,9 @@ def run(cfg: DictConfig) -> dict | None:
             return done
         if not (run_dir / run_files.CONFIG).is_file():
             run_files.write_atomic(run_dir / run_files.CONFIG, OmegaConf.to_yaml(resolved))
-        meta = run_files.make_meta(seed, run_dir.name, eval_mode(config.env.kind, world_is_static(config.env)))
+        command = job_command()
+        meta = run_files.make_meta(seed, run_dir.name, eval_mode(config.env.kind, world_is_static(config.env)),
+                                   command)
         meta_path = run_dir / run_files.META
         if not meta_path.is_file():
             run_files.write_json(meta_path, meta)
@@ -188,7 +203,7 @@ def run(cfg: DictConfig) -> dict | None:
         except Interrupted as stop:
             where = (f"checkpoint at iteration {stop.iteration} in {run_dir}" if stop.iteration is not None
                      else "no checkpoint yet (still in the random warm-up)")
-            print(f"{stop}: {where}; resume with: {resume_hint(seed)}", file=sys.stderr, flush=True)
+            print(f"{stop}: {where}; resume with: {resume_hint(command, seed)}", file=sys.stderr, flush=True)
             raise SystemExit(stop.exit_status) from None
         arch, size = run_label(cfg)
         summary = {

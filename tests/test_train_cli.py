@@ -110,6 +110,10 @@ def test_two_job_local_multirun_end_to_end(tmp_path):
     assert proc.returncode == 0, proc.stderr[-3000:]
     runs = sorted(p.name for p in out.iterdir() if (p / "summary.json").is_file())
     assert runs == ["3x3-nn-16x16-seed0", "3x3-nn-16x16-seed1", "3x3-pqc1-L12-seed0", "3x3-pqc1-L12-seed1"]
+    # each job records the command that runs it alone (not the joblib worker's command line)
+    command = json.loads((out / "3x3-pqc1-L12-seed1" / "meta.json").read_text())["command"]
+    assert command.split()[1:3] == ["-m", "qdrl_torchrl.train"], command
+    assert {"+sweep=smoke", "+model=pqc1-L12", "seed=1", "max_iterations=100"} <= set(command.split()), command
     # rerunning the sweep skips every complete run
     again = run_module("qdrl_torchrl.train", "-m", "+sweep=smoke", f"out_dir={out}", "hydra.launcher.n_jobs=2",
                        "max_iterations=100", cwd=tmp_path, timeout=900)

@@ -140,12 +140,13 @@ def code_version() -> dict:
     return code
 
 
-def make_meta(seed: int, name: str, eval_mode: str) -> dict:
+def make_meta(seed: int, name: str, eval_mode: str, command: str | None = None) -> dict:
+    """``meta.json`` at a run's start; ``command`` defaults to the command line as typed."""
     return {
         "seed": int(seed),
         "run_name": name,
         "started": datetime.now(timezone.utc).isoformat(timespec="seconds"),
-        "command": command_as_typed(),
+        "command": command if command is not None else command_as_typed(),
         "host": platform.node(),
         "versions": package_versions(),
         "code": code_version(),
