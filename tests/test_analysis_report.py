@@ -122,3 +122,18 @@ def test_cli_entry_point(tmp_path):
     p = subprocess.run([sys.executable, "-m", "qdrl_torchrl.analysis", "report", str(tmp_path), "--out",
                         str(tmp_path / "o")], capture_output=True, text=True, timeout=120)
     assert p.returncode == 1 and "no usable runs" in p.stderr and "Traceback" not in p.stderr
+
+
+def test_dyn_res_goals_band_stays_within_the_episodes_of_an_evaluation(tmp_path):
+    from qdrl_torchrl.analysis.figures import plot_dynamic
+
+    # two seeds far apart (goals 0 and 10): the 95% band of their mean spans about -60 to +70
+    for seed, goals in ((0, [0, 0, 0]), (1, [10, 10, 10])):
+        write_run(tmp_path, "dynamic", "nn", "256x128", seed, [-20, 5, 9], goals=goals, units=[256, 128],
+                  params=36611, eval_every=500, max_iterations=1000, threshold=None)
+    evals = load_sweep(tmp_path).evals
+    fig = plot_dynamic(evals, episodes=10)
+    ys = [p.vertices[:, 1] for c in fig.axes[1].collections for p in c.get_paths()]
+    assert ys and min(y.min() for y in ys) == 0.0 and max(y.max() for y in ys) == 10.0
+    unclipped = plot_dynamic(evals)
+    assert max(p.vertices[:, 1].max() for c in unclipped.axes[1].collections for p in c.get_paths()) > 10

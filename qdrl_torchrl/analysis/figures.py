@@ -5,7 +5,7 @@
 * :func:`plot_best` -- Figure best_20: mean eval reward with a 95 % Student-t band of the best
   configuration (lowest mean steps) of each architecture, one panel per static world.
 * :func:`plot_dynamic` -- Figure dyn_res: eval reward (left) and goals reached (right) over
-  training in the dynamic world, mean and 95 % band over seeds (the goals band is clipped at 0).
+  training in the dynamic world, mean and 95 % band over seeds (the goals band is clipped to 0..episodes).
 
 As in the paper, negative rewards are drawn scaled by ``negative_scale`` (default 0.1) for
 readability; pass 1.0 for raw values. Runs that stopped early are carried forward (see
@@ -88,14 +88,17 @@ def plot_box(runs: pd.DataFrame, envs: Sequence[str] | None = None) -> plt.Figur
     return fig
 
 
-def _band(ax, band: pd.DataFrame, label: str, color: str, scale: float, lower: float | None = None) -> None:
+def _band(ax, band: pd.DataFrame, label: str, color: str, scale: float, lower: float | None = None,
+          upper: float | None = None) -> None:
     x = band["step"].to_numpy(float)
     ax.plot(x, scale_negative(band["mean"], scale), color=color, label=label, lw=1.2)
     if band["lo"].notna().any():
-        lo = scale_negative(band["lo"], scale)
+        lo, hi = scale_negative(band["lo"], scale), scale_negative(band["hi"], scale)
         if lower is not None:
             lo = np.maximum(lo, lower)
-        ax.fill_between(x, lo, scale_negative(band["hi"], scale), color=color, alpha=0.25, lw=0)
+        if upper is not None:
+            hi = np.minimum(hi, upper)
+        ax.fill_between(x, lo, hi, color=color, alpha=0.25, lw=0)
 
 
 def plot_best(evals: pd.DataFrame, stats: pd.DataFrame, negative_scale: float = 0.1,
@@ -134,8 +137,10 @@ def plot_best(evals: pd.DataFrame, stats: pd.DataFrame, negative_scale: float = 
 
 
 def plot_dynamic(evals: pd.DataFrame, env: str = "dynamic", negative_scale: float = 0.1,
-                 confidence: float = 0.95) -> plt.Figure:
-    """Figure dyn_res: eval reward (left) and number of goals reached (right) over training."""
+                 confidence: float = 0.95, episodes: int | None = None) -> plt.Figure:
+    """Figure dyn_res: eval reward (left) and number of goals reached (right) over training.
+
+    The goals band is clipped to what can happen: 0 to ``episodes`` (the episodes per evaluation)."""
     ev = evals[evals["env"] == env] if len(evals) else evals
     fig, axes = plt.subplots(1, 2, figsize=(11, 3.8))
     if len(ev):
@@ -146,7 +151,7 @@ def plot_dynamic(evals: pd.DataFrame, env: str = "dynamic", negative_scale: floa
             label = f"{ARCH_LABELS.get(c['arch'], c['arch'])} {c['size_label']} (n={n})"
             color = ARCH_COLORS.get(c["arch"], "grey")
             _band(axes[0], curve_band(g, "reward_mean", confidence), label, color, negative_scale)
-            _band(axes[1], curve_band(g, "goals", confidence), label, color, 1.0, lower=0.0)
+            _band(axes[1], curve_band(g, "goals", confidence), label, color, 1.0, lower=0.0, upper=episodes)
     else:
         for ax in axes:
             ax.text(0.5, 0.5, f"no {env} runs", ha="center", va="center", transform=ax.transAxes)

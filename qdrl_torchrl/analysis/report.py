@@ -113,7 +113,8 @@ def build_report(sweep_root: str | Path, out: str | Path, include_incomplete: bo
             plt.close(fig)
             made.append(name)
     if len(data.evals) and (data.evals["env"] == "dynamic").any():
-        fig = figures.plot_dynamic(data.evals)
+        episodes = data.runs.loc[data.runs["env"] == "dynamic", "eval_episodes"].max()
+        fig = figures.plot_dynamic(data.evals, episodes=None if pd.isna(episodes) else float(episodes))
         files += figures.save_figure(fig, fig_dir, "dyn_res")
         plt.close(fig)
         made.append("dyn_res")
