@@ -199,7 +199,7 @@ def run(cfg: DictConfig) -> dict | None:
             run_files.write_json(meta_path, meta)
         print(f"run {run_dir.name}: logs in {run_dir}", flush=True)
         try:
-            result = train(config, run_dir)
+            result = train(config, run_dir, command)
         except Interrupted as stop:
             where = (f"checkpoint at iteration {stop.iteration} in {run_dir}" if stop.iteration is not None
                      else "no checkpoint yet (still in the random warm-up)")

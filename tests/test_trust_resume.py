@@ -89,6 +89,10 @@ def test_a_signal_stops_with_a_checkpoint_and_the_resumed_run_is_bit_identical(s
     assert again.returncode == 0, again.stderr
     assert f"resuming from {run_dir / 'checkpoint.pt'} at iteration {iteration}" in again.stdout
     assert_same_run(straight, run_dir)
+    meta = json.loads((run_dir / "meta.json").read_text())
+    [resume] = meta["resumes"]  # the start's code and versions stay; the resume adds its own
+    assert resume["iteration"] == iteration and resume["command"] == " ".join(cmd)
+    assert set(resume["code"]) == {"version", "git_commit", "git_dirty"} and "torch" in resume["versions"]
 
 
 @pytest.mark.slow

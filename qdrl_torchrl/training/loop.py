@@ -37,7 +37,7 @@ from qdrl_torchrl.training.components import (
 )
 from qdrl_torchrl.training.environments import make_env, make_eval_env, snapshot_wrapper
 from qdrl_torchrl.training.evaluation import check_deterministic, eval_mode, eval_seed, evaluate
-from qdrl_torchrl.training.run_files import CHECKPOINT, add_to_meta, remove_empty_dirs, truncate_scalars
+from qdrl_torchrl.training.run_files import CHECKPOINT, add_to_meta, record_resume, remove_empty_dirs, truncate_scalars
 from qdrl_torchrl.training.schedule import epsilon_at
 from qdrl_torchrl.training.signals import Interrupted, StopRequest
 
@@ -124,9 +124,9 @@ def seed_everything(seed: int) -> None:
     torch.manual_seed(seed)
 
 
-def train(cfg: Config, run_dir: Path) -> dict:
+def train(cfg: Config, run_dir: Path, command: str | None = None) -> dict:
     """Train the run ``cfg`` describes (its seed fixed) in ``run_dir``, resuming from its checkpoint
-    if there is one."""
+    if there is one; a resume is recorded in ``meta.json`` with ``command`` (default: as typed)."""
     run_dir = Path(run_dir)
     world, algo, eps = cfg.env, cfg.algo, cfg.algo.eps
     max_steps = world.max_episode_steps
@@ -158,6 +158,7 @@ def train(cfg: Config, run_dir: Path) -> dict:
         state = LoopState(**ckpt.restore_checkpoint(payload, optimizer=agent.optimizer, buffer=buffer,
                                                     target_updater=agent.target_updater))
         truncate_scalars(run_dir / "scalars", state.iteration)
+        record_resume(run_dir, state.iteration, command)
         print(f"resuming from {checkpoint_path} at iteration {state.iteration}", flush=True)
     logger = CSVLogger(exp_name=".", log_dir=str(run_dir))
     remove_empty_dirs(run_dir)

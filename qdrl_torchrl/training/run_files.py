@@ -164,6 +164,20 @@ def add_to_meta(run_dir: Path, **fields) -> None:
         write_json(path, {**meta, **fields})
 
 
+def record_resume(run_dir: Path, iteration: int, command: str | None = None) -> None:
+    """Append to ``meta.json``'s ``resumes`` list where the run went on from a checkpoint, with
+    the code and versions that ran from there: ``code`` and ``versions`` at the top describe
+    only the start, and a resumed run may run another commit (or a dirty tree)."""
+    path = Path(run_dir) / META
+    meta = read_json_object(path, fix=f"expected the JSON object a run writes at its start: delete {path} "
+                                      "and rerun to write it again") if path.is_file() else {}
+    resume = {"iteration": int(iteration),
+              "started": datetime.now(timezone.utc).isoformat(timespec="seconds"),
+              "command": command if command is not None else command_as_typed(),
+              "host": platform.node(), "versions": package_versions(), "code": code_version()}
+    write_json(path, {**meta, "resumes": [*meta.get("resumes", []), resume]})
+
+
 def remove_empty_dirs(run_dir: Path, names=("videos", "texts")) -> None:
     """Remove the empty folders TorchRL's CSVLogger makes for media this package never logs."""
     for name in names:
