@@ -68,6 +68,25 @@ class LoopState:
 
 
 @dataclass
+class Clock:
+    """The wall and CPU clocks of a run, going on from the ``elapsed_s`` and ``cpu_s`` that a
+    resumed run's checkpoint carries."""
+
+    wall0: float
+    cpu0: float
+
+    @classmethod
+    def going_on_from(cls, state: LoopState) -> Clock:
+        return cls(time.perf_counter() - state.elapsed_s, time.process_time() - state.cpu_s)
+
+    def stamp(self, state: LoopState) -> float:
+        """Write both clocks into ``state``; returns the wall-clock time of the stamp."""
+        now = time.perf_counter()
+        state.elapsed_s, state.cpu_s = now - self.wall0, time.process_time() - self.cpu0
+        return now
+
+
+@dataclass
 class Agent:
     """The learner's pieces: greedy actor, exploration policy (and its epsilon-greedy module),
     loss, target updater, optimizer."""
@@ -186,8 +205,7 @@ def train(cfg: Config, run_dir: Path, command: str | None = None) -> dict:
                             ("goals", result.goals), ("episode_length_mean", result.length_mean)):
             logger.log_scalar(f"eval/{name}", value, step=iteration)
 
-    start = time.perf_counter() - state.elapsed_s
-    cpu_start = time.process_time() - state.cpu_s
+    clock = Clock.going_on_from(state)
     line_t0, line_it0 = time.perf_counter(), state.iteration
 
     def progress_line() -> None:
@@ -240,8 +258,7 @@ def train(cfg: Config, run_dir: Path, command: str | None = None) -> dict:
                 if state.iteration % cfg.eval.every == 0:
                     run_eval(state.iteration)
                 if state.iteration % cfg.log_every == 0 or state.solved or state.iteration == cfg.max_iterations:
-                    now = time.perf_counter()
-                    state.elapsed_s, state.cpu_s = now - start, time.process_time() - cpu_start
+                    now = clock.stamp(state)
                     log_window(logger, state, float(egreedy.eps), seconds=now - window_t0)
                     bar.set_postfix(eps=f"{float(egreedy.eps):.3f}", eval=f"{state.last_eval_reward:.2f}",
                                     refresh=False)
@@ -256,16 +273,16 @@ def train(cfg: Config, run_dir: Path, command: str | None = None) -> dict:
                 # signal waits for the next episode end for the same reason.
                 due = state.iteration - state.last_checkpoint >= max(1, cfg.checkpoint_every - max_steps)
                 if episode_ended and (due or stop.signum is not None):
-                    save(state, start, cpu_start, agent, buffer, env, checkpoint_path)
+                    save(state, clock, agent, buffer, env, checkpoint_path)
                     if stop.signum is not None:
                         raise Interrupted(stop.signum, state.iteration)
             # The final checkpoint is for `qdrl_torchrl.evaluate`; the run's summary marks it complete.
-            save(state, start, cpu_start, agent, buffer, env, checkpoint_path)
+            save(state, clock, agent, buffer, env, checkpoint_path)
     finally:
         bar.close()
         collector.shutdown()
         eval_env.close()
-    state.elapsed_s, state.cpu_s = time.perf_counter() - start, time.process_time() - cpu_start
+    clock.stamp(state)
     return summary_of(state, cfg, agent.n_params, mode)
 
 
@@ -324,8 +341,8 @@ def summary_of(state: LoopState, cfg: Config, n_params: int, mode: str) -> dict:
     }
 
 
-def save(state: LoopState, start: float, cpu_start: float, agent: Agent, buffer, env, path: Path) -> None:
-    state.elapsed_s, state.cpu_s = time.perf_counter() - start, time.process_time() - cpu_start
+def save(state: LoopState, clock: Clock, agent: Agent, buffer, env, path: Path) -> None:
+    clock.stamp(state)
     state.last_checkpoint = state.iteration
     ckpt.save_checkpoint(path, loss_module=agent.loss_module, optimizer=agent.optimizer, buffer=buffer,
                          target_updater=agent.target_updater, loop_state=dict(state.__dict__),
