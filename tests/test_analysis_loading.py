@@ -173,3 +173,27 @@ def test_cpu_seconds_from_the_summary_else_the_last_logged_value(tmp_path):
     assert runs.loc[0, "cpu_s_per_1k"] == pytest.approx(30.0 / summ["iterations"] * 1000)
     assert runs.loc[1, "cpu_s_per_1k"] == pytest.approx(9.0)  # 9 s over its 1,000 iterations
     assert runs.loc[1, "params"] == 227  # an incomplete run's parameter count, from meta.json
+
+
+def test_the_commits_a_run_ran_on_start_then_resumes(tmp_path):
+    import json
+
+    def run_on(seed: int, **meta_fields) -> None:
+        d = write_run(tmp_path, "3x3", "nn", "16x8", seed, [-2, -1, 11], units=[16, 8], params=227,
+                      eval_every=1000, max_iterations=4000, threshold=10.5)
+        meta = json.loads((d / "meta.json").read_text())
+        (d / "meta.json").write_text(json.dumps({**meta, **meta_fields}))
+
+    code = lambda sha: {"version": "0.1.0", "git_commit": sha, "git_dirty": False}  # noqa: E731
+    run_on(0, code=code("aaa"))
+    run_on(1, code=code("aaa"), resumes=[{"iteration": 900, "code": code("aaa")}])
+    run_on(2, code=code("aaa"), resumes=[{"iteration": 900, "code": code("bbb")},
+                                         {"iteration": 1900, "code": code("aaa")}])
+    run_on(3, resumes=5)
+    data = load_sweep(tmp_path)
+    runs = data.runs.set_index("seed")
+    assert runs.loc[0, "git_commits"] == ("aaa",) and runs.loc[1, "git_commits"] == ("aaa",)
+    assert runs.loc[2, "git_commits"] == ("aaa", "bbb") and runs.loc[2, "git_commit"] == "aaa"
+    assert "1 resumed on another commit than they started on" in data.describe()
+    [reason] = data.skipped["reason"]
+    assert "resumes" in reason and "a list of mappings" in reason

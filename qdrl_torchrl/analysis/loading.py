@@ -106,6 +106,8 @@ RUN_COLUMNS = [
     "solved_threshold", "eval_every", "eval_episodes", "eval_mode",
     "n_evals",  # evaluation points logged
     "python_version", "torch_version", "torchrl_version", "started",
+    "git_commit",  # the commit the run started on (meta.json code.git_commit)
+    "git_commits",  # tuple of the distinct commits it ran on: the start's, then each resume's
 ]
 
 #: Columns of :attr:`SweepData.evals` (one row per run and evaluation step).
@@ -152,6 +154,9 @@ class SweepData:
             msg += f" ({self.n_skipped} skipped: {parts})"
         else:
             msg += " (0 skipped)"
+        mixed = int((self.runs["git_commits"].map(len) > 1).sum()) if "git_commits" in self.runs else 0
+        if mixed:  # not wrong (code may change without changing results), but worth knowing
+            msg += f"; {mixed} resumed on another commit than they started on (column git_commits)"
         return msg
 
 
@@ -317,6 +322,7 @@ _TYPES = {  # name -> (test, what is expected); None is always allowed (the fiel
     "bool": (lambda x: isinstance(x, bool), "true or false"),
     "units": (lambda x: isinstance(x, list) and bool(x) and all(_is_int(u) for u in x), "a list of integers"),
     "dict": (lambda x: isinstance(x, dict), "a mapping"),
+    "dicts": (lambda x: isinstance(x, list) and all(isinstance(d, dict) for d in x), "a list of mappings"),
 }
 # The fields the loader reads, with the type each must have when present.
 _SUMMARY_TYPES = {
@@ -332,7 +338,8 @@ _CONFIG_TYPES = {
     "max_iterations": "int", "env.max_iterations": "int", "env.solved_threshold": "number",
     "env.eval_every": "int", "env.eval_episodes": "int", "eval.every": "int", "eval.episodes": "int",
 }
-_META_TYPES = {"seed": "int", "params": "int", "versions": "dict", "eval_mode": "str", "started": "str"}
+_META_TYPES = {"seed": "int", "params": "int", "versions": "dict", "eval_mode": "str", "started": "str",
+               "code": "dict", "resumes": "dicts"}
 
 
 def _check_types(d: dict | None, types: dict[str, str], filename: str) -> None:
@@ -479,10 +486,19 @@ def load_run(run_dir: str | Path, root: str | Path | None = None) -> tuple[dict,
         "torch_version": versions.get("torch"),
         "torchrl_version": versions.get("torchrl"),
         "started": _get(meta, "started"),
+        "git_commit": _get(meta, "code.git_commit"),
+        "git_commits": _commits_run(meta),
     }
     for c in reversed(["run_id", "env", "arch", "arch_label", "size_label", "params", "seed", "status"]):
         evals.insert(0, c, row[c])
     return row, evals[EVAL_COLUMNS]
+
+
+def _commits_run(meta: dict | None) -> tuple:
+    """The distinct git commits a run ran on, in order: its start's, then each resume's."""
+    codes = [_get(meta, "code")] + [r.get("code") for r in (_get(meta, "resumes") or [])]
+    commits = [c.get("git_commit") for c in codes if isinstance(c, dict) and c.get("git_commit")]
+    return tuple(dict.fromkeys(commits))
 
 
 def _last_value(path: Path) -> float:
