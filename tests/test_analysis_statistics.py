@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import pandas as pd
 import pytest
 
@@ -216,3 +217,21 @@ def test_reproduces_a_paper_row_from_its_runs():
     assert (r["min"], r["max"]) == (ref["min"], ref["max"])
     assert r["std"] == pytest.approx(762.807, abs=1e-3)  # the paper prints 762 (truncated)
     assert int(r["std"]) == ref["std"] and not r["success"]
+
+
+def test_compare_steps_by_hand():
+    from qdrl_torchrl.analysis.statistics import compare_steps
+
+    a, b = [5200.0, 5900, 6800, 7200, 4100], [9000.0, 12000, 8000, 15000]
+    r = compare_steps(a, b)
+    va, vb = np.var(a, ddof=1) / 5, np.var(b, ddof=1) / 4
+    t = (np.mean(a) - np.mean(b)) / math.sqrt(va + vb)
+    df = (va + vb) ** 2 / (va ** 2 / 4 + vb ** 2 / 3)
+    assert r["welch_t"] == pytest.approx(t) and r["welch_df"] == pytest.approx(df)
+    half = r["diff_hi"] - r["diff"]
+    assert r["diff"] - r["diff_lo"] == pytest.approx(half) and half == pytest.approx(t_quantile(df) * math.sqrt(va + vb))
+    assert r["mw_u"] == sum((x > y) + 0.5 * (x == y) for x in a for y in b) == 0.0
+    assert r["welch_p"] < 0.05 and r["mw_p"] < 0.05
+    same = compare_steps([1.0, 2, 3], [1.0, 2, 3])
+    assert same["diff"] == 0 and same["welch_p"] == pytest.approx(1.0) and same["mw_u"] == 4.5
+    assert math.isnan(compare_steps([1.0], [2.0, 3])["welch_p"])

@@ -23,6 +23,7 @@ from .loading import (
 from .statistics import (
     best_configurations,
     carry_forward,
+    compare_steps,
     curve_band,
     dynamic_statistics,
     mean_ci,
@@ -45,7 +46,7 @@ from .tables import (
 __all__ = [
     "EVAL_COLUMNS", "RUN_COLUMNS", "SweepData", "find_run_dirs", "load_run", "load_sweep",
     "notebook_sweep_root", "parse_run_name", "read_scalar_csv", "read_run_scalars", "size_label",
-    "best_configurations", "carry_forward", "curve_band", "dynamic_statistics", "mean_ci",
+    "best_configurations", "carry_forward", "compare_steps", "curve_band", "dynamic_statistics", "mean_ci",
     "scaling_statistics", "step_statistics", "t_quantile", "wallclock_statistics",
     "Table", "dyn_stats_comparison_table", "dyn_stats_table", "results_comparison_table",
     "results_table", "scaling_comparison_table", "scaling_table", "wallclock_table",

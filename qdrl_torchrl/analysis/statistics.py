@@ -30,6 +30,7 @@ __all__ = [
     "CONFIG_KEYS",
     "t_quantile",
     "mean_ci",
+    "compare_steps",
     "step_statistics",
     "best_configurations",
     "scaling_statistics",
@@ -67,6 +68,41 @@ def mean_ci(values: Sequence[float] | np.ndarray, confidence: float = 0.95) -> t
         return m, math.nan, math.nan
     half = t_quantile(n - 1, confidence) * float(x.std(ddof=1)) / math.sqrt(n)
     return m, m - half, m + half
+
+
+def compare_steps(a: Sequence[float], b: Sequence[float], confidence: float = 0.95) -> dict:
+    """Two samples of training steps (or any per-seed value), ``a`` against ``b``: learning
+    results are too noisy to compare by their means alone.
+
+    Returns ``n_a``, ``n_b``, ``mean_a``, ``mean_b``, ``diff`` (``mean_a - mean_b``), ``diff_lo``
+    and ``diff_hi`` (Welch's interval of the difference at ``confidence``), ``welch_t``,
+    ``welch_df`` (Welch-Satterthwaite), ``welch_p`` (two-sided), ``mw_u`` (Mann-Whitney U of
+    ``a``: pairs where ``a`` is larger, ties counted half) and ``mw_p`` (two-sided, scipy's
+    default method). NaN where a sample has fewer than two values.
+
+    >>> r = compare_steps([1, 2, 3, 4], [3, 4, 5, 6])
+    >>> r["diff"], r["mw_u"]
+    (-2.0, 2.0)
+    """
+    x, y = (np.asarray(v, dtype=float) for v in (a, b))
+    x, y = x[~np.isnan(x)], y[~np.isnan(y)]
+    out = {"n_a": len(x), "n_b": len(y), "mean_a": float(x.mean()) if len(x) else math.nan,
+           "mean_b": float(y.mean()) if len(y) else math.nan}
+    out["diff"] = out["mean_a"] - out["mean_b"]
+    nan = dict.fromkeys(["diff_lo", "diff_hi", "welch_t", "welch_df", "welch_p", "mw_u", "mw_p"], math.nan)
+    if len(x) < 2 or len(y) < 2:
+        return {**out, **nan}
+    from scipy import stats
+
+    va, vb = x.var(ddof=1) / len(x), y.var(ddof=1) / len(y)
+    se = math.sqrt(va + vb)
+    df = (va + vb) ** 2 / (va ** 2 / (len(x) - 1) + vb ** 2 / (len(y) - 1)) if se > 0 else math.nan
+    welch = stats.ttest_ind(x, y, equal_var=False)
+    half = t_quantile(df, confidence) * se if se > 0 else math.nan
+    mw = stats.mannwhitneyu(x, y, alternative="two-sided")
+    return {**out, "diff_lo": out["diff"] - half, "diff_hi": out["diff"] + half,
+            "welch_t": float(welch.statistic), "welch_df": df, "welch_p": float(welch.pvalue),
+            "mw_u": float(mw.statistic), "mw_p": float(mw.pvalue)}
 
 
 def _size_key(arch: str, params: float, size_label: str) -> float:
