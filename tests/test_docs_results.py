@@ -1,0 +1,76 @@
+"""The numbers docs/REPRODUCTION.md publishes are the ones its logs in docs/results/ give.
+
+Each table row below is recomputed from the committed logs with the analysis package and
+compared cell by cell with the row in the page, so a rerun whose numbers are not copied into
+the page, or a page edited without its logs, fails here.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from qdrl_torchrl.analysis import dynamic_statistics, load_sweep, mean_ci, step_statistics
+
+ROOT = Path(__file__).resolve().parents[1]
+RESULTS = ROOT / "docs" / "results"
+PAGE = (ROOT / "docs" / "REPRODUCTION.md").read_text(encoding="utf-8")
+
+
+def section(title_start: str) -> str:
+    """The text of the page's ``## <title_start>...`` section."""
+    [head, *_] = [part for part in PAGE.split("\n## ") if part.startswith(title_start)] or [None]
+    assert head is not None, f"no section starting {title_start!r} in docs/REPRODUCTION.md"
+    return head
+
+
+def table_row(text: str, *first: str) -> list[str]:
+    """The cells of the table row in ``text`` whose first cells are ``first``."""
+    for line in text.splitlines():
+        if line.startswith("|"):
+            cells = [c.strip() for c in line.replace("\\|", "¦").strip().strip("|").split("|")]
+            if tuple(cells[:len(first)]) == first:
+                return cells
+    raise AssertionError(f"no row starting {' | '.join(first)}")
+
+
+def steps(x: float) -> str:
+    return f"{x:,.0f}"
+
+
+def step_row(stats, arch: str, size: str):
+    [row] = stats[(stats["arch"] == arch) & (stats["size_label"] == size)].itertuples()
+    return row
+
+
+@pytest.fixture(scope="module")
+def dynamic():
+    data = load_sweep(RESULTS / "dynamic")
+    assert data.n_skipped == 0, data.skipped
+    return dynamic_statistics(data.evals)
+
+
+@pytest.mark.parametrize("label,arch,size", [("NN", "nn", "(256;128)"), ("PQC-1", "pqc1", "L=24"),
+                                             ("PQC-3", "pqc3", "L=16")])
+def test_the_dynamic_table_is_what_its_logs_give(dynamic, label, arch, size):
+    r = step_row(dynamic, arch, size)
+    cells = table_row(section("The dynamic world"), label, size)
+    assert cells[2:7] == [steps(r.params), str(r.n_runs), steps(r.final_step), steps(r.best_step),
+                          f"{r.reward_mean:.2f}"]
+    if r.n_runs > 1:
+        assert cells[7:10] == [f"{r.reward_lo:.2f} to {r.reward_hi:.2f}", f"{r.reward_std:.2f}",
+                               f"{r.goals_mean:.2f} ({r.goals_std:.2f})"]
+
+
+def test_the_released_wiring_table_is_what_its_logs_give():
+    data = load_sweep(RESULTS / "released_wiring")
+    stats = step_statistics(data.runs)
+    text = section("The released code's feature wiring")
+    for first, arch in [("PQC-1 (`circuit=pqc1`, the paper's wiring)", "pqc1"),
+                        ("PQC-1 (`circuit=pqc1_released`)", "pqc1_released")]:
+        r = step_row(stats, arch, "L=36")
+        cells = table_row(text, first)
+        runs = data.runs[data.runs["arch"] == arch]["steps"]
+        half = mean_ci(runs)[2] - r.mean
+        assert cells[3:] == [f"{r.n_solved}/{r.n_runs}", steps(r.mean), f"± {steps(half)}", steps(r.median),
+                             steps(r.min), steps(r.max), steps(r.std)]
