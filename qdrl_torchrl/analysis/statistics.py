@@ -96,7 +96,7 @@ def compare_steps(a: Sequence[float], b: Sequence[float], confidence: float = 0.
 
     va, vb = x.var(ddof=1) / len(x), y.var(ddof=1) / len(y)
     se = math.sqrt(va + vb)
-    df = (va + vb) ** 2 / (va ** 2 / (len(x) - 1) + vb ** 2 / (len(y) - 1)) if se > 0 else math.nan
+    df = float((va + vb) ** 2 / (va ** 2 / (len(x) - 1) + vb ** 2 / (len(y) - 1))) if se > 0 else math.nan
     welch = stats.ttest_ind(x, y, equal_var=False)
     half = t_quantile(df, confidence) * se if se > 0 else math.nan
     mw = stats.mannwhitneyu(x, y, alternative="two-sided")
