@@ -74,3 +74,20 @@ def test_the_released_wiring_table_is_what_its_logs_give():
         half = mean_ci(runs)[2] - r.mean
         assert cells[3:] == [f"{r.n_solved}/{r.n_runs}", steps(r.mean), f"± {steps(half)}", steps(r.median),
                              steps(r.min), steps(r.max), steps(r.std)]
+
+
+def test_the_3x3_table_is_what_its_logs_give():
+    # PQC-1 L=36 is the released-wiring experiment's faithful arm (same config, same seeds 0-9)
+    import pandas as pd
+
+    runs = pd.concat([load_sweep(RESULTS / "repro_3x3").runs,
+                      load_sweep(RESULTS / "released_wiring").runs.query("arch == 'pqc1'")])
+    stats = step_statistics(runs)
+    text = section("Results: 3x3")
+    configs = set(zip(stats["arch"], stats["size_label"]))
+    assert {("nn", "(256;128)"), ("pqc1", "L=36"), ("pqc3", "L=24")} <= configs
+    for arch, size in configs:
+        r = step_row(stats, arch, size)
+        cells = table_row(text, r.arch_label, size)
+        assert [cells[3], cells[5], cells[8], cells[10], cells[12], cells[14]] == [
+            f"{r.n_solved}/{r.n_runs}", steps(r.mean), steps(r.median), steps(r.min), steps(r.max), steps(r.std)]
