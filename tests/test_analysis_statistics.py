@@ -229,7 +229,8 @@ def test_compare_steps_by_hand():
     df = (va + vb) ** 2 / (va ** 2 / 4 + vb ** 2 / 3)
     assert r["welch_t"] == pytest.approx(t) and r["welch_df"] == pytest.approx(df)
     half = r["diff_hi"] - r["diff"]
-    assert r["diff"] - r["diff_lo"] == pytest.approx(half) and half == pytest.approx(t_quantile(df) * math.sqrt(va + vb))
+    assert r["diff"] - r["diff_lo"] == pytest.approx(half)
+    assert half == pytest.approx(t_quantile(df) * math.sqrt(va + vb))
     assert r["mw_u"] == sum((x > y) + 0.5 * (x == y) for x in a for y in b) == 0.0
     assert r["welch_p"] < 0.05 and r["mw_p"] < 0.05
     same = compare_steps([1.0, 2, 3], [1.0, 2, 3])
