@@ -157,25 +157,27 @@ def make_meta(seed: int, name: str, eval_mode: str, command: str | None = None) 
 def add_to_meta(run_dir: Path, **fields) -> None:
     """Add what is known only once the run is built (its parameter count) to ``meta.json``, so
     that a run still going, or stopped, shows it too."""
-    path = Path(run_dir) / META
-    meta = read_json_object(path, fix=f"expected the JSON object a run writes at its start: delete {path} "
-                                      "and rerun to write it again") if path.is_file() else {}
+    meta = read_meta(run_dir)
     if any(meta.get(k) != v for k, v in fields.items()):
-        write_json(path, {**meta, **fields})
+        write_json(Path(run_dir) / META, {**meta, **fields})
+
+
+def read_meta(run_dir: Path) -> dict:
+    """``meta.json`` of ``run_dir`` ({} if there is none yet), or a one-line error if it is broken."""
+    path = Path(run_dir) / META
+    return read_json_object(path, fix=f"expected the JSON object a run writes at its start: delete {path} "
+                                      "and rerun to write it again") if path.is_file() else {}
 
 
 def record_resume(run_dir: Path, iteration: int, command: str | None = None) -> None:
     """Append to ``meta.json``'s ``resumes`` list where the run went on from a checkpoint, with
     the code and versions that ran from there: ``code`` and ``versions`` at the top describe
     only the start, and a resumed run may run another commit (or a dirty tree)."""
-    path = Path(run_dir) / META
-    meta = read_json_object(path, fix=f"expected the JSON object a run writes at its start: delete {path} "
-                                      "and rerun to write it again") if path.is_file() else {}
     resume = {"iteration": int(iteration),
               "started": datetime.now(timezone.utc).isoformat(timespec="seconds"),
               "command": command if command is not None else command_as_typed(),
               "host": platform.node(), "versions": package_versions(), "code": code_version()}
-    write_json(path, {**meta, "resumes": [*meta.get("resumes", []), resume]})
+    add_to_meta(run_dir, resumes=[*read_meta(run_dir).get("resumes", []), resume])
 
 
 def remove_empty_dirs(run_dir: Path, names=("videos", "texts")) -> None:
