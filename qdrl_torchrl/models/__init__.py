@@ -7,6 +7,7 @@ Public API:
   (``pqc1``, ``pqc3``, ``pqc1_released``, ``pqc3_released``, ``hea``, ``alltoall``) sized for a
   world; :func:`register_circuit` - add one; :func:`circuit_from_config` - one from plain fields;
 * :class:`ReuploadingPQC` - a spec as an ``nn.Module`` (observations -> Q-values);
+  :class:`StackedReuploadingPQC` - K of them of one spec with a leading member axis;
 * :class:`MLP` - the classical baseline;
 * :class:`QuantumValueModule` - ``TensorDictModule`` ``"observation"`` -> ``"action_value"``;
 * :func:`make_qnet` - config -> ``(module, n_params)``; :func:`model_label` - ``(arch, size)`` of
@@ -33,6 +34,7 @@ from qdrl_torchrl.models.factory import (
 from qdrl_torchrl.models.mlp import MLP
 from qdrl_torchrl.models.pennylane_backend import MissingExtraError, to_pennylane_qnode
 from qdrl_torchrl.models.pqc import ReuploadingPQC
+from qdrl_torchrl.models.stacked import StackedReuploadingPQC
 from qdrl_torchrl.models.value_module import QuantumValueModule
 
 __all__ = [
@@ -42,6 +44,7 @@ __all__ = [
     "MissingExtraError",
     "QuantumValueModule",
     "ReuploadingPQC",
+    "StackedReuploadingPQC",
     "circuit_from_config",
     "circuit_names",
     "count_parameters",

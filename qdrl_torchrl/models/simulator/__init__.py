@@ -17,8 +17,14 @@ See ``docs/MODELS.md`` for why each method is fast where it is used.
 
 from qdrl_torchrl.models.simulator import common, dense, grouped
 from qdrl_torchrl.models.simulator.common import BufferPool, axes_quaternions, block_quaternions, quat_mul
-from qdrl_torchrl.models.simulator.dense import DENSE_MAX_QUBITS, DenseChain, DensePlan
-from qdrl_torchrl.models.simulator.grouped import Entangler, GroupedChain, grouped_state, qubit_groups
+from qdrl_torchrl.models.simulator.dense import DENSE_MAX_QUBITS, DenseChain, DensePlan, StackedDenseChain
+from qdrl_torchrl.models.simulator.grouped import (
+    Entangler,
+    GroupedChain,
+    grouped_state,
+    qubit_groups,
+    stacked_grouped_state,
+)
 
 __all__ = [
     "BufferPool",
@@ -27,6 +33,7 @@ __all__ = [
     "DensePlan",
     "Entangler",
     "GroupedChain",
+    "StackedDenseChain",
     "axes_quaternions",
     "block_quaternions",
     "common",
@@ -35,4 +42,5 @@ __all__ = [
     "grouped_state",
     "qubit_groups",
     "quat_mul",
+    "stacked_grouped_state",
 ]

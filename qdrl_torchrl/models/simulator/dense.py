@@ -39,7 +39,9 @@ from qdrl_torchrl.models.simulator.common import (
 )
 
 __all__ = ["DensePlan", "DenseChain", "dense_fixed_matrices", "dense_angles", "dense_phases",
-           "dense_run", "dense_tree", "DENSE_MAX_QUBITS"]
+           "dense_run", "dense_tree", "DENSE_MAX_QUBITS", "StackedDenseChain",
+           "stacked_dense_fixed_matrices", "stacked_dense_angles", "stacked_dense_phases",
+           "stacked_dense_run", "stacked_dense_tree"]
 
 DENSE_MAX_QUBITS = 5
 
@@ -300,6 +302,204 @@ class DenseChain(torch.autograd.Function):
                 g_scale = (g_x * feats).sum(2).transpose(1, 2)  # (L, Q, n_enc)
             if ctx.needs_input_grad[2]:
                 g_feats = g_x * input_scale.transpose(1, 2).unsqueeze(2)  # (L, n_enc, B, Q)
+                if feats.shape[0] == 1:
+                    g_feats = g_feats.sum(0, keepdim=True)
+        for entry in pooled:
+            pool.give_steps(entry)
+        return g_theta, g_scale, g_feats, None, None, None, None
+
+
+# --------------------------------------------------------------------------------------------
+# a member axis: K circuits of one spec, each with its own parameters, in one chain
+# --------------------------------------------------------------------------------------------
+#
+# The single-circuit functions above are left as they are (their results must not change by a
+# bit); these take a leading member dim K on every parameter-dependent tensor and replace each
+# step's matmul by one batched matmul over the members, so K circuits cost about as many tensor
+# operations as one.  Layouts: states and phases are step-major ``(steps, K, B, n)``, angles
+# ``(L, n_enc, K, B, Q)``.
+
+
+def stacked_dense_fixed_matrices(theta, monomials, left, ent, post, axes: str, initial_block: bool):
+    """:func:`dense_fixed_matrices` of every member: ``theta (K, rows, Q, m)`` -> start states
+    ``(K, n)`` and layer matrices ``(K, L, n, n)`` (member ``k``'s are those of ``theta[k]``)."""
+    half = 0.5 * theta
+    f = torch.stack((torch.cos(half), torch.sin(half)), -1)  # (K, rows, Q, m, 2)
+    mono = f[..., 0, :]
+    for k in range(1, len(axes)):
+        mono = (mono[..., :, None] * f[..., k, None, :]).flatten(-2)
+    u1 = (mono.to(monomials.dtype) @ monomials).unflatten(-1, (2, 2))  # (K, rows, Q, 2, 2)
+    u = kron_batched(list(u1.unbind(-3)))  # (K, rows, n, n): U_var on all qubits
+    layers = u[:, 1:] if initial_block else u
+    m = layers @ post
+    k = left @ m
+    k[:, -1] = ent @ m[:, -1]
+    if initial_block:
+        start = (left @ u[:, 0, :, :1]).squeeze(-1)
+    else:
+        start = (left @ ent.mH)[:, 0].expand(theta.shape[0], -1)  # B_0^dag |0>
+    return start, k
+
+
+def stacked_dense_angles(input_scale: torch.Tensor, feats: torch.Tensor, activation: str,
+                         derivative: bool = False):
+    """:func:`dense_angles` of every member: ``input_scale (K, L, Q, n_enc)`` and ``feats (L or 1,
+    n_enc, K, B, Q)`` -> ``act(lambda s)`` ``(L, n_enc, K, B, Q)`` (and ``act'`` if asked)."""
+    n_members, n_layers, n_qubits, n_enc = input_scale.shape
+    shape = (n_layers, n_enc, n_members, feats.shape[3], n_qubits)
+    x = torch.empty(shape, dtype=feats.dtype, device=feats.device)
+    torch.mul(_scale_layout(input_scale), feats, out=x)
+    if activation == "identity":
+        return x, None
+    slope = x.square().add_(1).reciprocal_() if derivative else None
+    return x.atan_(), slope
+
+
+def _scale_layout(input_scale: torch.Tensor) -> torch.Tensor:
+    """``(K, L, Q, n_enc)`` -> the angles' layout ``(L, n_enc, K, 1, Q)`` (a view)."""
+    return input_scale.permute(1, 3, 0, 2).unsqueeze(3)
+
+
+def stacked_dense_phases(phi: torch.Tensor, phase_map: torch.Tensor, phase_odd: torch.Tensor, out=None):
+    """:func:`dense_phases` of angles ``phi (L, n_enc, K, B, Q)``: ``(L * n_enc, K, B, 2^Q)``
+    complex (the same affine map and cosine; the member dim rides along with the batch)."""
+    n_layers, n_enc, n_members, batch, n_qubits = phi.shape
+    if out is None:
+        shape = (n_layers * n_enc, n_members, batch, 2**n_qubits)
+        out = torch.empty(shape, dtype=phase_map.dtype.to_complex(), device=phi.device)
+    x = torch.view_as_real(out).view(-1, 2 ** (n_qubits + 1))
+    torch.addmm(phase_odd * (0.5 * math.pi), phi.reshape(-1, n_qubits), phase_map, out=x)
+    x.cos_()
+    return out
+
+
+def _stacked_step_matrices(between: torch.Tensor, k: torch.Tensor) -> torch.Tensor:
+    """The fixed matrix after each diagonal, per member, in time order: ``(steps, K, n, n)``
+    contiguous (per layer ``between..., K_l``; ``between (n_enc - 1, n, n)`` is shared)."""
+    n_members, n_layers, n = k.shape[:3]
+    n_enc = between.shape[0] + 1
+    out = torch.empty(n_layers, n_enc, n_members, n, n, dtype=k.dtype, device=k.device)
+    if n_enc > 1:
+        out[:, :-1] = between[None, :, None]
+    out[:, -1] = k.transpose(0, 1)
+    return out.view(n_layers * n_enc, n_members, n, n)
+
+
+def stacked_dense_run(start: torch.Tensor, between: torch.Tensor, k: torch.Tensor, phases: torch.Tensor):
+    """:func:`dense_run` of every member: final states ``(K, B, n)`` from ``start (K, n)``,
+    ``k (K, L, n, n)`` and ``phases (steps, K, B, n)``; one batched matmul per step."""
+    buf = phases.new_empty(3, *phases.shape[1:])
+    views = buf.unbind(0)
+    psi = start.unsqueeze(1)
+    mats_t = _stacked_step_matrices(between.mT, k.mT).unbind(0)
+    for i, (d, m_t) in enumerate(zip(phases.unbind(0), mats_t)):
+        torch.mul(d, psi, out=views[0])
+        psi = torch.bmm(views[0], m_t, out=views[1 + i % 2])
+    return psi
+
+
+def stacked_dense_tree(start: torch.Tensor, between: torch.Tensor, k: torch.Tensor, phases: torch.Tensor):
+    """:func:`dense_tree` of every member (a few samples each): final states ``(K, B, n)``."""
+    n_members, n_layers = k.shape[:2]
+    n_enc = between.shape[0] + 1
+    batch, n = phases.shape[2:]
+    d = phases.view(n_layers, n_enc, n_members, batch, n)
+    k_layers = k.transpose(0, 1).unsqueeze(2)  # (L, K, 1, n, n)
+    mats = None
+    for j in range(n_enc):
+        nxt = between[j] if j < n_enc - 1 else k_layers
+        dj = d[:, j]  # (L, K, B, n)
+        mats = nxt * dj.unsqueeze(-2) if mats is None else nxt @ (dj.unsqueeze(-1) * mats)
+    while mats.shape[0] > 1:  # later layers on the left
+        m = mats.shape[0]
+        pairs = torch.matmul(mats[1 : m - m % 2 : 2], mats[0 : m - m % 2 : 2])
+        mats = torch.cat((pairs, mats[m - 1 :]), 0) if m % 2 else pairs
+    return (mats[0] @ start[:, None, :, None]).squeeze(-1)
+
+
+class StackedDenseChain(torch.autograd.Function):
+    """:class:`DenseChain` of K circuits of one spec at once: basis-state probabilities ``(K, B,
+    n)``, member ``k``'s those of ``DenseChain`` with member ``k``'s inputs.
+
+    Inputs: ``theta (K, rows, Q, m)``, ``input_scale (K, L, Q, n_enc)``, ``feats (L or 1, n_enc,
+    K, B, Q)`` (the feature each encoding rotation of each member reads), the plan's tensors
+    (:meth:`DensePlan.cast`), the :class:`DensePlan`, the activation and a :class:`BufferPool`.
+
+    The chain and its backward are :class:`DenseChain`'s, step for step, with every ``n x n``
+    matmul a batched matmul over the members (states ``(K, B, n)``); the gradient reductions
+    (cross matrices, phase gradients) keep the member dim, so member ``k``'s gradients depend on
+    member ``k``'s inputs and output gradient only.
+    """
+
+    @staticmethod
+    def forward(ctx, theta, input_scale, feats, t, plan, activation, pool: BufferPool):  # noqa: D102
+        start, k = stacked_dense_fixed_matrices(theta, t["monomials"], t["left"], t["ent"], t["post"],
+                                                plan.variational_axes, plan.initial_block)
+        phi, slope = stacked_dense_angles(input_scale, feats, activation, any(ctx.needs_input_grad[1:3]))
+        n_layers, n_enc, n_members, batch, n_qubits = phi.shape
+        n_steps, n = n_layers * n_enc, 2**n_qubits
+        dtype, device = start.dtype, start.device
+        shapes = ((n_steps, n_members, batch, n), (n_steps + 1, n_members, batch, n))
+        pooled = [pool.take_steps(shape, dtype, device) for shape in shapes]
+        (phases, phases_l), (states, states_l) = pooled
+        stacked_dense_phases(phi, t["phase_map"], t["phase_odd"], out=phases)
+        psi = states_l[0]
+        psi.copy_(start.unsqueeze(1).expand(n_members, batch, n))
+        scratch = phases.new_empty(n_members, batch, n)
+        mats_t = _stacked_step_matrices(t["between"].mT, k.mT).unbind(0)
+        for d, m_t, out in zip(phases_l, mats_t, states_l[1:]):
+            torch.mul(d, psi, out=scratch)
+            psi = torch.bmm(scratch, m_t, out=out)
+        ctx.save_for_backward(theta, input_scale, feats, k)
+        ctx.t, ctx.plan, ctx.pool = t, plan, pool
+        ctx.slope = slope
+        ctx.pooled = pooled
+        return psi.real.square() + psi.imag.square()
+
+    @staticmethod
+    @torch.autograd.function.once_differentiable
+    def backward(ctx, grad):  # noqa: D102
+        theta, input_scale, feats, k = ctx.saved_tensors
+        t, plan, pool, pooled = ctx.t, ctx.plan, ctx.pool, ctx.pooled
+        if pooled is None:
+            raise RuntimeError(
+                "StackedDenseChain: expected one backward per forward (its stored states are "
+                "released after the first); got a second (retain_graph=True is not supported)"
+            )
+        ctx.pooled = None
+        between = t["between"]
+        (phases, phases_l), (states, states_l) = pooled
+        n_steps, n_members, batch, n = phases.shape
+        n_layers, n_enc = k.shape[1], between.shape[0] + 1
+        pooled.append(pool.take_steps(states.shape, states.dtype, states.device))
+        h_all, h_l = pooled[2]
+        h = torch.conj_physical(states_l[-1], out=h_l[n_steps]).mul_(grad).mul_(2)
+        scratch = phases.new_empty(n_members, batch, n)
+        mats = _stacked_step_matrices(between, k).unbind(0)
+        for m, d, out in zip(reversed(mats), reversed(phases_l), reversed(h_l[:-1])):
+            torch.bmm(h, m, out=scratch)
+            h = torch.mul(d, scratch, out=out)
+        g_theta = g_scale = g_feats = None
+        if ctx.needs_input_grad[0]:
+            first = 0 if plan.initial_block else n_enc
+            rows = theta.shape[1]
+            # X_l = sum_b psi h^T per layer and member: (rows * K, n, n)
+            s_sel = states[first::n_enc].reshape(rows * n_members, batch, n)
+            h_sel = h_all[first::n_enc].reshape(rows * n_members, batch, n)
+            cross = torch.bmm(s_sel.transpose(1, 2), h_sel)
+            hs = torch.bmm(cross.view(rows, n_members, n * n), t["theta_forms"]).real  # (rows, K, 3Q)
+            hs = hs.view(rows, n_members, 3, -1).permute(1, 0, 3, 2)  # (K, rows, Q, 3)
+            g_theta = block_angle_gradients(theta, plan.variational_axes, hs)
+        if ctx.needs_input_grad[1] or ctx.needs_input_grad[2]:
+            w = torch.mul(h_all[:-1], states[:-1], out=phases)
+            g_phi = torch.view_as_real(w).view(-1, 2 * n) @ t["phase_grad_map"]  # (steps K B, Q)
+            g_x = g_phi.view(n_layers, n_enc, n_members, batch, -1)
+            if ctx.slope is not None:
+                g_x.mul_(ctx.slope)
+            if ctx.needs_input_grad[1]:
+                g_scale = (g_x * feats).sum(3).permute(2, 0, 3, 1)  # (K, L, Q, n_enc)
+            if ctx.needs_input_grad[2]:
+                g_feats = g_x * _scale_layout(input_scale)  # (L, n_enc, K, B, Q)
                 if feats.shape[0] == 1:
                     g_feats = g_feats.sum(0, keepdim=True)
         for entry in pooled:

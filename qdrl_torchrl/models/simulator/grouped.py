@@ -18,7 +18,8 @@ import torch
 
 from qdrl_torchrl.models.simulator.common import BufferPool, kron_batched, quat_to_su2
 
-__all__ = ["GroupedChain", "Entangler", "grouped_state", "qubit_groups", "CACHE_CHUNK_BYTES"]
+__all__ = ["GroupedChain", "Entangler", "grouped_state", "stacked_grouped_state", "qubit_groups",
+           "CACHE_CHUNK_BYTES"]
 
 CACHE_CHUNK_BYTES = 1 << 19
 
@@ -93,7 +94,10 @@ class Entangler:
 class GroupedChain(torch.autograd.Function):
     """Final states ``(B, 2^Q)`` (complex) of the grouped method, with a hand-written backward.
 
-    Inputs: ``psi0 (2^Q,)`` the state after the initial block (shared by the batch), the
+    Inputs: ``psi0 (2^Q,)`` the state after the initial block (shared by the batch) or ``psi0
+    (K, 2^Q)``, one per member of a batch ``B = K * b`` laid out member-major (member ``k``'s
+    samples are ``k b .. (k + 1) b - 1``: K circuits of one spec stacked, see
+    :func:`stacked_grouped_state`), the
     :class:`Entangler`, ``groups`` (a tuple of qubit groups), ``gates (L, B, Q, 2, 2)`` (every
     qubit's per-sample gate ``U_var(theta_l) U_enc(s)`` of every layer) and the module's
     :class:`~qdrl_torchrl.models.simulator.common.BufferPool`.
@@ -110,12 +114,16 @@ class GroupedChain(torch.autograd.Function):
     @staticmethod
     def forward(ctx, psi0, ent, groups, gates, pool: BufferPool):  # noqa: D102
         n_layers, batch = gates.shape[:2]
-        dim = psi0.shape[0]
+        dim = psi0.shape[-1]
         gmats = [kron_batched([gates[:, :, q] for q in g]) for g in groups]
         save = any(ctx.needs_input_grad)
         n_steps = n_layers * len(groups)
         ws = pool.take((n_steps + 1 if save else 2, batch, dim), psi0.dtype, psi0.device)
-        ws[0].copy_(psi0.unsqueeze(0).expand(batch, dim))
+        if psi0.ndim == 1:
+            ws[0].copy_(psi0.unsqueeze(0).expand(batch, dim))
+        else:  # one start state per member
+            n_members = psi0.shape[0]
+            ws[0].view(n_members, batch // n_members, dim).copy_(psi0.unsqueeze(1).expand(-1, batch // n_members, -1))
         out = torch.empty(batch, dim, dtype=psi0.dtype, device=psi0.device)
         chunks = _chunks(batch, dim, psi0.device)
         scratch = pool.take((chunks[0][1] - chunks[0][0], dim), psi0.dtype, psi0.device)
@@ -136,6 +144,7 @@ class GroupedChain(torch.autograd.Function):
             ctx.save_for_backward(gates, *gmats)
             ctx.workspace = ws
             ctx.groups, ctx.ent, ctx.pool = groups, ent, pool
+            ctx.n_members = None if psi0.ndim == 1 else psi0.shape[0]
         else:
             pool.give(ws)
         return out
@@ -158,7 +167,12 @@ class GroupedChain(torch.autograd.Function):
         dim = grad.shape[-1]
         chunks = _chunks(batch, dim, grad.device)
         hh = pool.take((3, chunks[0][1], dim), grad.dtype, grad.device)
-        g_psi0 = torch.zeros(dim, dtype=grad.dtype, device=grad.device)
+        n_members = ctx.n_members
+        if n_members is None:
+            g_psi0 = torch.zeros(dim, dtype=grad.dtype, device=grad.device)
+        else:  # the member of every sample, to sum each member's adjoints into its own row
+            g_psi0 = torch.zeros(n_members, dim, dtype=grad.dtype, device=grad.device)
+            member = torch.arange(n_members, device=grad.device).repeat_interleave(batch // n_members)
         for c0, c1 in chunks:
             b = c1 - c0
             h = hh[:, :b]
@@ -174,7 +188,10 @@ class GroupedChain(torch.autograd.Function):
                     torch.bmm(hy, states[step, c0:c1].view(b, -1, k), out=cross[gi][l, c0:c1])
                     torch.bmm(hy.transpose(1, 2), gmats[gi][l, c0:c1], out=h[1 - cur].view(b, -1, k))
                     cur = 1 - cur
-            g_psi0 += h[cur].sum(0)
+            if n_members is None:
+                g_psi0 += h[cur].sum(0)
+            else:
+                g_psi0.index_add_(0, member[c0:c1], h[cur])
         g_psi0 = g_psi0.conj() if ctx.needs_input_grad[0] else None
         pool.give(hh)
         pool.give(states)
@@ -223,3 +240,43 @@ def grouped_state(
             psi0 = psi0 * ent.sign
     gates = quat_to_su2(layer_quats)  # (L, B, Q, 2, 2)
     return GroupedChain.apply(psi0, ent, tuple(map(tuple, groups)), gates, pool)
+
+
+def _initial_states(init_quats: torch.Tensor, ent: Entangler) -> torch.Tensor:
+    """``U_ent prod_q U_q |0>`` ``(K, 2^Q)`` for every member's initial block ``(K, Q, 4)``."""
+    cols = quat_to_su2(init_quats)[..., :, 0]  # (K, Q, 2)
+    psi0 = cols[:, 0]
+    for q in range(1, cols.shape[1]):
+        psi0 = (psi0[:, :, None] * cols[:, q, None, :]).flatten(1)
+    if ent.perm is not None:
+        psi0 = psi0[:, ent.perm]
+    if ent.sign is not None:
+        psi0 = psi0 * ent.sign
+    return psi0
+
+
+def stacked_grouped_state(
+    init_quats: torch.Tensor | None,
+    layer_quats: torch.Tensor,
+    ent: Entangler,
+    groups: Sequence[Sequence[int]],
+    pool: BufferPool,
+) -> torch.Tensor:
+    """Final states ``(K, B, 2^Q)`` of K circuits of one spec, by the grouped method.
+
+    ``init_quats (K, Q, 4)``: every member's initial block (None: no initial block);
+    ``layer_quats (L, K, B, Q, 4)``: member ``k``'s per-sample products ``U_var(theta_l)
+    U_enc(s)``.  Every gate of the grouped method is already per sample, so the members are one
+    batch of ``K * B`` samples with one start state per member; member ``k``'s result equals
+    :func:`grouped_state` of its own inputs.
+    """
+    n_layers, n_members, batch, n_qubits = layer_quats.shape[:4]
+    dim = 2**n_qubits
+    if init_quats is None:
+        psi0 = torch.zeros(n_members, dim, dtype=layer_quats.dtype.to_complex(), device=layer_quats.device)
+        psi0[:, 0] = 1
+    else:
+        psi0 = _initial_states(init_quats, ent)
+    gates = quat_to_su2(layer_quats.reshape(n_layers, n_members * batch, n_qubits, 4))
+    out = GroupedChain.apply(psi0, ent, tuple(map(tuple, groups)), gates, pool)
+    return out.view(n_members, batch, dim)
