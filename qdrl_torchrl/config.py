@@ -2,7 +2,9 @@
 
 The schema (``Config`` and its sections) is registered in Hydra's ConfigStore as ``schema``, the
 first entry of ``conf/config.yaml``'s defaults list, so Hydra checks key names and types while it
-composes. ``check_overrides`` runs before Hydra (unknown keys and choices get one line naming the
+composes. Each default is written once: a value the YAML states (``conf/config.yaml``,
+``conf/algo/dqn.yaml``) is ``MISSING`` here, and a default given here (``arch.backend``,
+``arch.readout``, ``layers``/``units``, ``circuit``, ...) is not restated in the YAML. ``check_overrides`` runs before Hydra (unknown keys and choices get one line naming the
 close match) and ``to_config`` after it (allowed values and the rules between sections). Every
 check raises ``ConfigError`` with one line naming the key, the bad value and what is allowed; the
 entry points print it and exit with status 2. Allowed values come from the registries that define
@@ -50,53 +52,57 @@ class ArchConfig:
 
     name: str = MISSING                       # models.factory.arch_names()
     backend: str = "fast"                     # PQC simulator: models.pqc.BACKENDS
-    readout: str = "single"                   # PQC readout: models.circuits.READOUT_PRESETS
+    readout: Any = "single"                   # single | pairs | per action a list of qubits, [[0,1],[2]]
+    shots: Optional[int] = None               # PQC readouts from N shots (models.shots); null: exact
+    gradient: str = "exact"                   # exact (autograd) | parameter_shift (models.shots.GRADIENTS)
+    noise: Optional[float] = None             # depolarizing p after every gate, <= 6 qubits (models.noise)
 
 
 @dataclass
 class EpsilonConfig:
-    """``eps = max(min, start * factor ** (iteration // every))``."""
+    """``eps = max(min, start * factor ** (iteration // every))`` (values: conf/algo/dqn.yaml)."""
 
-    start: float = 1.0
-    min: float = 0.1
-    factor: float = 0.99
-    every: int = 250
+    start: float = MISSING
+    min: float = MISSING
+    factor: float = MISSING
+    every: int = MISSING
 
 
 @dataclass
 class LearningRates:
     """Adam learning rate per parameter group (NN weights; PQC input scaling, angles, output)."""
 
-    nn: float = 1.0e-3
-    input_scale: float = 1.0e-2
-    theta: float = 1.0e-3
-    output_scale: float = 1.0e-2
+    nn: float = MISSING
+    input_scale: float = MISSING
+    theta: float = MISSING
+    output_scale: float = MISSING
 
 
 @dataclass
 class AlgoConfig:
-    """Double DQN."""
+    """Double DQN (values: conf/algo/dqn.yaml)."""
 
     eps: EpsilonConfig = field(default_factory=EpsilonConfig)
-    buffer_size: int = 20_000
-    batch_size: int = 64
-    target_update_every: int = 100
-    gamma: float = 0.99
+    buffer_size: int = MISSING
+    batch_size: int = MISSING
+    target_update_every: int = MISSING
+    gamma: float = MISSING
     lr: LearningRates = field(default_factory=LearningRates)
-    loss: str = "huber"                       # training.components.LOSS_FUNCTIONS
+    loss: str = MISSING                       # training.components.LOSS_FUNCTIONS
 
 
 @dataclass
 class EvalConfig:
-    """Greedy evaluation: ``episodes`` episodes every ``every`` iterations (and at iteration 0)."""
+    """Greedy evaluation: ``episodes`` episodes every ``every`` iterations (and at iteration 0);
+    values: conf/config.yaml."""
 
-    every: int = 100
-    episodes: int = 10
+    every: int = MISSING
+    episodes: int = MISSING
 
 
 @dataclass
 class Config:
-    """One training run (``conf/config.yaml``)."""
+    """One training run (``conf/config.yaml``, which holds the run settings' values)."""
 
     arch: ArchConfig = field(default_factory=ArchConfig)
     circuit: Optional[CircuitFields] = None   # arch=pqc: the ansatz (conf/circuit/<name>.yaml)
@@ -107,16 +113,16 @@ class Config:
     eval: EvalConfig = field(default_factory=EvalConfig)
     # The paper's size per arch for the chosen world (conf/paper/<env>.yaml), read by conf/arch/.
     paper_sizes: Dict[str, Any] = field(default_factory=dict)
-    seed: Optional[int] = None
-    torch_threads: Any = 1                    # N >= 1 | auto (training/threads.py)
-    device: str = "cpu"
-    max_iterations: int = 50_000
-    init_random_frames: int = 5_000
-    log_every: int = 100
-    checkpoint_every: int = 1_000
-    progress: Any = "auto"                    # auto | true | false
-    out_dir: str = "runs"
-    run_dir: Optional[str] = None
+    seed: Optional[int] = MISSING
+    torch_threads: Any = MISSING              # N >= 1 | auto (training/threads.py)
+    device: str = MISSING
+    max_iterations: int = MISSING
+    init_random_frames: int = MISSING
+    log_every: int = MISSING
+    checkpoint_every: int = MISSING
+    progress: Any = MISSING                   # auto | true | false
+    out_dir: str = MISSING
+    run_dir: Optional[str] = MISSING
 
 
 ConfigStore.instance().store(name="schema", node=Config)
@@ -124,14 +130,74 @@ ConfigStore.instance().store(name="schema", node=Config)
 
 # -- before composition: the command line ------------------------------------------------------
 
-def group_options(group: str, conf_dir: Path = CONF_DIR) -> list[str]:
-    """The names a config group accepts (its yaml files)."""
-    return sorted(p.stem for p in (conf_dir / group).glob("*.yaml"))
+def _dirs(conf_dir) -> list[Path]:
+    return [Path(conf_dir)] if isinstance(conf_dir, (str, Path)) else [Path(d) for d in conf_dir]
 
 
-def user_groups(conf_dir: Path = CONF_DIR) -> list[str]:
+def group_options(group: str, conf_dir: Path | list[Path] = CONF_DIR) -> list[str]:
+    """The names a config group accepts (its yaml files, in every config directory given: the
+    package's ``conf/`` and your own, see :func:`config_dirs`)."""
+    return sorted({p.stem for d in _dirs(conf_dir) for p in (d / group).glob("*.yaml")})
+
+
+def user_groups(conf_dir: Path | list[Path] = CONF_DIR) -> list[str]:
     """Our config groups (the folders of ``conf/``; Hydra's own are checked by Hydra)."""
-    return sorted(p.name for p in conf_dir.iterdir() if p.is_dir() and p.name != "hydra")
+    return sorted({p.name for d in _dirs(conf_dir) if d.is_dir() for p in d.iterdir()
+                   if p.is_dir() and p.name != "hydra"})
+
+
+def _flag_values(argv: list[str], *names: str) -> list[str]:
+    """The values of a command-line flag given as ``--flag VALUE`` or ``--flag=VALUE``."""
+    values = []
+    for i, arg in enumerate(argv):
+        for name in names:
+            if arg == name and i + 1 < len(argv):
+                values.append(argv[i + 1])
+            elif arg.startswith(f"{name}="):
+                values.append(arg.split("=", 1)[1])
+    return values
+
+
+def searchpath_dirs(overrides: list[str]) -> list[Path]:
+    """The ``file://`` directories of a ``hydra.searchpath=[file://DIR,...]`` override."""
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+
+    dirs = []
+    for text in overrides:
+        if text.lstrip("+").startswith("hydra.searchpath="):
+            try:
+                (override,) = OverridesParser.create().parse_overrides([text])
+            except Exception:  # malformed: check_overrides names it
+                continue
+            value = override.value()
+            for item in value if isinstance(value, list) else [value]:
+                if isinstance(item, str) and item.startswith("file://"):
+                    dirs.append(Path(item[len("file://"):]))
+    return dirs
+
+
+def config_dirs(argv: list[str]) -> list[Path]:
+    """Where a command's config groups come from: the primary directory (the package's ``conf/``,
+    or ``--config-path DIR``), then ``--config-dir DIR`` and ``hydra.searchpath=[file://DIR]``:
+    e.g. a circuit of your own, ``DIR/circuit/mine.yaml``, is ``arch=pqc circuit=mine``."""
+    primary = [Path(p) for p in _flag_values(argv, "--config-path", "-cp")] or [CONF_DIR]
+    extra = [Path(p) for p in _flag_values(argv, "--config-dir", "-cd")]
+    return [*primary, *extra, *searchpath_dirs(command_line_overrides(argv))]
+
+
+def command_line_overrides(argv: list[str]) -> list[str]:
+    """The ``key=value`` overrides among Hydra's command-line arguments (flags start with -;
+    a flag's value is not an override)."""
+    out = []
+    for i, arg in enumerate(argv):
+        if "=" in arg and not arg.startswith("-") and not (i and argv[i - 1] in FLAGS_WITH_VALUE):
+            out.append(arg)
+    return out
+
+
+#: Hydra's flags that take the next word as their value.
+FLAGS_WITH_VALUE = {"--config-path", "-cp", "--config-name", "-cn", "--config-dir", "-cd", "--cfg", "-c",
+                    "--package", "-p", "--experimental-rerun", "--info", "-i", "--shell-completion", "-sc"}
 
 
 def schema_keys(schema=Config, prefix: str = "") -> dict[str, bool]:
@@ -166,8 +232,18 @@ def check_key(key: str) -> None:
     raise ConfigError(f"unknown key {key!r}; {hint}")
 
 
-def check_overrides(overrides: list[str], conf_dir: Path = CONF_DIR) -> None:
-    """Reject malformed overrides, unknown keys and unknown config-group choices."""
+def _quoting_hint(text: str) -> str:
+    """For a value Hydra's grammar refuses unquoted (non-ASCII letters, brackets, spaces): how to
+    quote it (single quotes for the shell, double quotes for Hydra)."""
+    key, _, value = text.partition("=")
+    if value and not value.startswith(("'", '"')) and any(not c.isascii() or c in " ()[]{},:=" for c in value):
+        return f"; quote the value: '{key}=\"{value}\"'"
+    return ""
+
+
+def check_overrides(overrides: list[str], conf_dir: Path | list[Path] = CONF_DIR) -> None:
+    """Reject malformed overrides, unknown keys and unknown config-group choices (the group
+    choices of every directory in ``conf_dir``: the package's and your own)."""
     from hydra.core.override_parser.overrides_parser import OverridesParser
     from hydra.errors import HydraException, OverrideParseException
 
@@ -178,8 +254,8 @@ def check_overrides(overrides: list[str], conf_dir: Path = CONF_DIR) -> None:
             (override,) = parser.parse_overrides([text])
         except OverrideParseException as exc:
             first = str(exc).strip().splitlines()[0]
-            raise ConfigError(f"malformed override {text!r}: {first}; expected key=value, "
-                              "e.g. arch=pqc1 layers=36 env=5x5") from None
+            hint = _quoting_hint(text) or "; expected key=value, e.g. arch=pqc1 layers=36 env=5x5"
+            raise ConfigError(f"malformed override {text!r}: {first}{hint}") from None
         key = override.key_or_group
         if key.split("/")[0] == "hydra" or key.split(".")[0] == "hydra" or override.is_delete():
             continue
@@ -201,7 +277,9 @@ def check_overrides(overrides: list[str], conf_dir: Path = CONF_DIR) -> None:
             if value not in allowed:
                 close = difflib.get_close_matches(value, allowed, n=1)
                 hint = f" (did you mean {close[0]!r}?)" if close else ""
-                raise ConfigError(f"unknown {key} {value!r}{hint}; expected one of {', '.join(allowed)}")
+                own = (f"; or a file of your own: --config-dir DIR with DIR/{key}/{value}.yaml"
+                       if key == "circuit" else "")
+                raise ConfigError(f"unknown {key} {value!r}{hint}; expected one of {', '.join(allowed)}{own}")
 
 
 # -- after composition: values and the rules between sections ----------------------------------
@@ -209,13 +287,12 @@ def check_overrides(overrides: list[str], conf_dir: Path = CONF_DIR) -> None:
 @functools.cache
 def registries() -> dict[str, tuple[str, ...]]:
     """Allowed values, from the modules that define them (imported on first use: torch)."""
-    from qdrl_torchrl.models.circuits import READOUT_PRESETS
     from qdrl_torchrl.models.factory import arch_names
     from qdrl_torchrl.models.pqc import BACKENDS
     from qdrl_torchrl.training.components import LOSS_FUNCTIONS
     from qdrl_torchrl.training.environments import ENV_KINDS
 
-    return {"arch.name": arch_names(), "arch.backend": tuple(BACKENDS), "arch.readout": tuple(READOUT_PRESETS),
+    return {"arch.name": arch_names(), "arch.backend": tuple(BACKENDS),
             "algo.loss": tuple(LOSS_FUNCTIONS), "env.kind": tuple(ENV_KINDS)}
 
 
@@ -226,6 +303,23 @@ def _is_int(value) -> bool:
 def _positive(key: str, value) -> None:
     if not _is_int(value) or value < 1:
         raise ConfigError(f"{key}={value} is not allowed; expected a positive integer")
+
+
+def _number(value) -> bool:
+    import math
+
+    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+
+
+def _owned(key: str, value, rule, *args) -> None:
+    """Apply a builder's own rule (``rule(value)`` raises ValueError, "expected X; got Y") and
+    give its refusal as the config's one line, naming the key."""
+    try:
+        rule(value, *args)
+    except (ValueError, TypeError) as exc:
+        reason = str(exc).partition(": ")[2] or str(exc)  # "units: expected ..." -> "expected ..."
+        shown = list(value) if isinstance(value, (list, tuple)) else value
+        raise ConfigError(f"{key}={shown} is not allowed; {reason}") from None
 
 
 def _leaf_keys(cfg, prefix: str = "") -> list[str]:
@@ -242,14 +336,30 @@ def _leaf_keys(cfg, prefix: str = "") -> list[str]:
 
 
 def to_config(cfg: DictConfig) -> Config:
-    """The composed config as a checked ``Config`` (the loop's typed input)."""
+    """The composed config as a checked ``Config`` (the loop's typed input).
+
+    A config of the old layout (a run directory's ``config.yaml`` written before ``arch=pqc1`` was
+    ``arch=pqc circuit=pqc1``: ``arch.name: pqc1`` with ``circuit: null``) gets the circuit of
+    that name (``conf/circuit/pqc1.yaml``): the same network as it had."""
     for key in _leaf_keys(cfg):
         check_key(key)
     try:
         config = OmegaConf.to_object(OmegaConf.merge(OmegaConf.structured(Config), cfg))
     except Exception as exc:  # OmegaConf's validation errors: keep their first line
         raise ConfigError(str(exc).strip().splitlines()[0]) from None
+    migrate_old_layout(config)
     check(config)
+    return config
+
+
+def migrate_old_layout(config: Config) -> Config:
+    """``arch.name=<circuit>`` with ``circuit: null`` (the old layout of ``arch=pqc1``/``pqc3``):
+    fill in that circuit's fields from its file, in place; any other config is left as it is."""
+    from qdrl_torchrl.models.circuits import preset_fields
+
+    presets = preset_fields()
+    if config.circuit is None and config.arch.name in presets:
+        config.circuit = CircuitFields(**presets[config.arch.name])
     return config
 
 
@@ -258,42 +368,126 @@ def load_run_config(path: Path) -> Config:
     return to_config(OmegaConf.load(path))
 
 
+#: Run names (and so run directories) are built from ``env.name``: the characters allowed there.
+SAFE_NAME = r"[A-Za-z0-9._-]+"
+
+
+def check_env_name(name) -> None:
+    """``env.name`` names run directories (``<out_dir>/<env>-<arch>-<size>-seed<seed>``): letters,
+    digits, ``.``, ``_`` and ``-`` only and no ``..``, so every run path stays inside ``out_dir``."""
+    import re
+
+    if not isinstance(name, str) or not re.fullmatch(SAFE_NAME, name) or ".." in name:
+        raise ConfigError(f"env.name={name!r} is not allowed; expected letters, digits, '.', '_' and '-' "
+                          "(no '/', no '..', no brackets: it names the run directory), e.g. env.name=my_env")
+
+
+def _check_algo(a: AlgoConfig) -> None:
+    """The ranges of the double-DQN hyper-parameters (before any run dir exists)."""
+    for name in ("nn", "input_scale", "theta", "output_scale"):
+        value = getattr(a.lr, name)
+        if not _number(value) or value <= 0:
+            raise ConfigError(f"algo.lr.{name}={value} is not allowed; expected a finite number > 0")
+    if not _number(a.gamma) or not 0 < a.gamma <= 1:
+        raise ConfigError(f"algo.gamma={a.gamma} is not allowed; expected a number in (0, 1]")
+    eps = a.eps
+    for name in ("start", "min"):
+        value = getattr(eps, name)
+        if not _number(value) or not 0 <= value <= 1:
+            raise ConfigError(f"algo.eps.{name}={value} is not allowed; expected a number in [0, 1]")
+    if eps.min > eps.start:
+        raise ConfigError(f"algo.eps.min={eps.min} is not allowed; expected at most algo.eps.start={eps.start}")
+    if not _number(eps.factor) or not 0 < eps.factor <= 1:
+        raise ConfigError(f"algo.eps.factor={eps.factor} is not allowed; expected a number in (0, 1]")
+    _positive("algo.eps.every", eps.every)
+    for key in ("buffer_size", "batch_size", "target_update_every"):
+        _positive(f"algo.{key}", getattr(a, key))
+    if a.buffer_size < a.batch_size:  # a smaller buffer than the paper's warm-up only keeps the last steps
+        raise ConfigError(f"algo.buffer_size={a.buffer_size} is not allowed; expected at least "
+                          f"algo.batch_size={a.batch_size} (a batch is drawn from the buffer)")
+
+
+def _check_model(c: Config) -> None:
+    """The Q-network's choice and size: the rules of their builders (``models.mlp.check_units``,
+    ``models.circuits.check_layers``), plus which sections go together. The circuit itself is
+    built once, by the run plan (``plan.make_plan``), which needs the world's sizes."""
+    from qdrl_torchrl.models.circuits import READOUT_PRESETS, check_layers
+    from qdrl_torchrl.models.mlp import check_units
+
+    readout = c.arch.readout
+    if isinstance(readout, str):
+        if readout not in READOUT_PRESETS:
+            raise ConfigError(f"arch.readout={readout!r} is not allowed; expected one of {', '.join(READOUT_PRESETS)} "
+                              "or per action a list of qubits, e.g. arch.readout=[[0,1],[2],[1,2]]")
+    elif not (isinstance(readout, list) and readout and all(
+            isinstance(r, list) and r and all(_is_int(q) and q >= 0 for q in r) for r in readout)):
+        raise ConfigError(f"arch.readout={readout} is not allowed; expected single, pairs or per action a "
+                          "non-empty list of qubit numbers, e.g. arch.readout=[[0,1],[2],[1,2]]")
+    arch = c.arch.name
+    if arch == "nn":
+        if c.layers is not None:
+            raise ConfigError(f"layers={c.layers} is for the PQCs; arch=nn is sized by "
+                              "units=[u1,u2] (e.g. units=[64,32])")
+        _owned("units", c.units, check_units)
+        if c.circuit is not None:
+            raise ConfigError(f"circuit={c.circuit.name} does not fit arch=nn; expected a circuit "
+                              "(circuit=<name> of conf/circuit/) only with arch=pqc")
+        return
+    if c.units is not None:
+        raise ConfigError(f"units={list(c.units)} is for arch=nn; arch={arch} is sized by layers=L")
+    _owned("layers", c.layers, check_layers)
+    if c.circuit is None:
+        raise ConfigError(f"circuit=None does not fit arch={arch}; expected a circuit (circuit=<name> "
+                          "of conf/circuit/) with arch=pqc")
+    if arch != "pqc" and c.circuit.name != arch:  # arch=pqc1: short for arch=pqc circuit=pqc1
+        raise ConfigError(f"circuit={c.circuit.name} needs arch=pqc: arch={arch} is short for arch=pqc "
+                          f"circuit={arch}; expected arch=pqc circuit={c.circuit.name}")
+
+
+def _check_circuit_execution(c: Config) -> None:
+    """``arch.shots``, ``arch.gradient``, ``arch.noise``: how the circuit is executed (PQCs only)."""
+    from qdrl_torchrl.models.shots import GRADIENTS
+
+    a = c.arch
+    if a.shots is not None and (not _is_int(a.shots) or a.shots < 1):
+        raise ConfigError(f"arch.shots: expected null (exact) or an integer >= 1; got {a.shots!r}")
+    if a.gradient not in GRADIENTS:
+        raise ConfigError(f"arch.gradient: expected one of {', '.join(GRADIENTS)}; got {a.gradient!r}")
+    if a.noise is not None and (isinstance(a.noise, bool) or not 0 <= a.noise <= 1):
+        raise ConfigError(f"arch.noise: expected null or a depolarizing probability in [0, 1]; got {a.noise!r}")
+    noisy = bool(a.noise)
+    if a.name == "nn" and (a.shots is not None or a.gradient != "exact" or noisy):
+        raise ConfigError(f"arch.shots, arch.gradient, arch.noise: expected their defaults (null, exact, null) "
+                          f"for arch=nn; got {a.shots!r}, {a.gradient!r}, {a.noise!r}")
+    if noisy and a.gradient != "exact":
+        raise ConfigError(f"arch.gradient: expected exact with arch.noise; got {a.gradient!r}")
+    if (a.shots is not None or a.gradient != "exact" or noisy) and a.backend != "fast":
+        raise ConfigError(f"arch.backend: expected fast with shots, parameter_shift or noise; got {a.backend!r}")
+
+
 def check(c: Config) -> None:
     """Allowed values and the rules between sections (``ConfigError`` on the first violation)."""
+    from qdrl_torchrl.training.threads import check_torch_threads
+
     for key, allowed in registries().items():
         section, name = key.split(".")
         value = getattr(getattr(c, section), name)
         if value not in allowed:
             raise ConfigError(f"{key}={value!r} is not allowed; expected one of {', '.join(allowed)}")
-    if c.arch.name == "nn":
-        if c.layers is not None:
-            raise ConfigError(f"layers={c.layers} is for the PQCs; arch=nn is sized by "
-                              "units=[u1,u2] (e.g. units=[64,32])")
-        if c.units is None or len(c.units) != 2 or not all(_is_int(u) and u >= 1 for u in c.units):
-            raise ConfigError(f"units={c.units} is not allowed; expected two positive integers, "
-                              "e.g. units=[256,128]")
-    else:
-        if c.units is not None:
-            raise ConfigError(f"units={list(c.units)} is for arch=nn; arch={c.arch.name} is sized by layers=L")
-        if not _is_int(c.layers) or not 1 <= c.layers <= MAX_LAYERS:
-            raise ConfigError(f"layers={c.layers} is out of range; expected an integer in 1..{MAX_LAYERS}")
-    if (c.arch.name == "pqc") != (c.circuit is not None):
-        raise ConfigError(f"circuit={c.circuit.name if c.circuit else None} does not fit arch={c.arch.name}; "
-                          "expected a circuit (circuit=<name> of conf/circuit/) exactly with arch=pqc")
-    if c.circuit is not None:
-        _check_circuit(c)
-    if c.seed is not None and not 0 <= c.seed < 2**31:
+    check_env_name(c.env.name)
+    _check_model(c)
+    _check_circuit_execution(c)
+    if c.seed is not None and (not _is_int(c.seed) or not 0 <= c.seed < 2**31):
         raise ConfigError(f"seed={c.seed} is not allowed; expected null or an integer in 0..{2**31 - 1}")
     for key in ("max_iterations", "log_every", "checkpoint_every"):
         _positive(key, getattr(c, key))
-    if c.torch_threads != "auto" and (not _is_int(c.torch_threads) or c.torch_threads < 1):
-        raise ConfigError(f"torch_threads={c.torch_threads!r} is not allowed; expected auto or a "
-                          "positive integer")
+    try:
+        check_torch_threads(c.torch_threads)
+    except ValueError as exc:
+        raise ConfigError(str(exc)) from None
     for key in ("every", "episodes"):
         _positive(f"eval.{key}", getattr(c.eval, key))
-    for key in ("buffer_size", "batch_size", "target_update_every"):
-        _positive(f"algo.{key}", getattr(c.algo, key))
-    _positive("algo.eps.every", c.algo.eps.every)
+    _check_algo(c.algo)
     _positive("env.max_episode_steps", c.env.max_episode_steps)
     if c.init_random_frames < c.algo.batch_size:
         raise ConfigError(f"init_random_frames={c.init_random_frames} is not allowed; expected an "
@@ -326,20 +520,131 @@ def check_gym_env(gym_id: str) -> None:
                           "one-dimensional float32 Box")
 
 
-def _check_circuit(c: Config) -> None:
-    """The circuit's fields build a circuit of ``layers`` layers.  The world's feature and action
-    counts are not known before its env is made, so this checks on a stand-in world as large as
-    the fields need (names, axes, rules, gates); the network's builder checks the real sizes."""
-    from qdrl_torchrl.models.circuits import circuit_from_config
+# -- the command line, end to end: before Hydra runs -------------------------------------------
 
-    fields = dataclasses.asdict(c.circuit)
-    gates = fields["entangler"] if not isinstance(fields["entangler"], str) else []
-    table = fields["features"] if not isinstance(fields["features"], str) else None
-    n_qubits = fields["n_qubits"] or max([3, len(table[0]) if table else 0]
-                                         + [q + 1 for g in gates for q in g[1:] if _is_int(q)])
-    flat = [f for layer in table for q in layer for f in q] if table else []
-    n_features = max([n_qubits] + [f + 1 for f in flat if _is_int(f)])
+def check_command_line(argv: list[str]) -> DictConfig | None:
+    """Refuse bad overrides before Hydra runs: malformed, unknown keys and choices, and anything
+    that does not compose, so the error is one line.
+
+    A single run (``key=value`` words, optionally ``--config-dir DIR`` or a saved run's
+    ``--config-path DIR --config-name config``) is composed here once and its composed config
+    returned: the run goes on from it (``train.run``: checked and planned once, before its run dir
+    exists), without Hydra's job machinery, so nothing like ``outputs/<date>/`` is written. A
+    multirun (``-m``) is checked value by value through the run plan (a dry run,
+    ``plan.make_plan``): each value of each sweep once, the other sweeps at their first value,
+    before Hydra launches anything; it returns None, as do Hydra's own modes (``--help``,
+    ``--cfg``, ...)."""
+    dirs = config_dirs(argv)
+    _check_words(argv)
+    overrides = command_line_overrides(argv)
+    check_overrides(overrides, dirs)
+    flags = [a for i, a in enumerate(argv) if a.startswith("-") and not (i and argv[i - 1] in FLAGS_WITH_VALUE)]
+    ours = {"-m", "--multirun", "--config-dir", "-cd", "--config-path", "-cp", "--config-name", "-cn"}
+    if any(f.split("=", 1)[0] not in ours for f in flags):
+        return None  # --help, --cfg, ...: Hydra's own modes
+    multirun = bool({"-m", "--multirun"} & set(flags))
+    name = (_flag_values(argv, "--config-name", "-cn") or ["config"])[-1]
+    extra = _flag_values(argv, "--config-dir", "-cd")
+    runs = sweep_probes(overrides) if multirun else [overrides]
+    if extra:  # --config-dir DIR: the same search path for the probe
+        path = ",".join(f"file://{Path(d).resolve()}" for d in extra)
+        runs = [[*probe, f"hydra.searchpath=[{path}]"] for probe in runs]
+    from hydra import compose, initialize_config_dir
+
+    with initialize_config_dir(config_dir=str(dirs[0].resolve()), version_base="1.3"):
+        for probe in runs:
+            try:
+                cfg = compose(name, overrides=probe)
+            except Exception as exc:  # Hydra's composition errors
+                raise ConfigError(_circuit_file_error(probe, dirs) or one_line(exc, probe)) from None
+            if multirun:
+                from qdrl_torchrl.plan import make_plan
+
+                make_plan(to_config(cfg))
+    return None if multirun else cfg
+
+
+def _check_words(argv: list[str]) -> None:
+    """A word that is no flag and no ``key=value`` is most often a value with a space that the
+    shell split (``out_dir=/tmp/my runs``): say how to quote it."""
+    for i, arg in enumerate(argv):
+        if "=" in arg or arg.startswith("-") or (i and argv[i - 1] in FLAGS_WITH_VALUE):
+            continue
+        before = argv[i - 1] if i and "=" in argv[i - 1] else None
+        hint = (f"a value with spaces needs quotes: '{before} {arg}'" if before
+                else "expected key=value, e.g. arch=pqc1 layers=36 env=5x5")
+        raise ConfigError(f"{arg!r} is not key=value; {hint}")
+
+
+def _circuit_file_error(overrides: list[str], dirs: list[Path]) -> str | None:
+    """When composing failed on a circuit file: its own error, naming the file, line and key."""
+    from qdrl_torchrl.models.circuits import read_circuit_file
+
+    names = [o.split("=", 1)[1] for o in overrides if o.lstrip("+").startswith("circuit=")]
+    for name in names:
+        for d in dirs:
+            path = d / "circuit" / f"{name}.yaml"
+            if path.is_file():
+                try:
+                    read_circuit_file(path)
+                except ValueError as exc:
+                    return str(exc)
+    return None
+
+
+def sweep_probes(overrides: list[str]) -> list[list[str]]:
+    """Single-run override lists that between them hold every value of every sweep override
+    (``a=1,2 b=x,y`` -> ``[a=1 b=x], [a=2 b=x], [a=1 b=y]``): as many composes as values, not
+    the product. A sweep whose values need Hydra's config loader (``glob()``) is left to Hydra."""
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+    from hydra.errors import HydraException
+
+    parser = OverridesParser.create()
+    choices: list[list[str]] = []
+    for text in overrides:
+        (override,) = parser.parse_overrides([text])
+        if not override.is_sweep_override():
+            choices.append([text])
+            continue
+        try:
+            values = list(dict.fromkeys(override.sweep_string_iterator()))
+        except HydraException:
+            values = []
+        # a value that does not parse back as key=value (quoting) is left to Hydra, not refused
+        texts = [f"{override.get_key_element()}={v}" for v in values]
+        texts = [t for t in texts if _parses(parser, t)]
+        if texts:
+            choices.append(texts)
+    first = [c[0] for c in choices]
+    probes = [first]
+    for i, texts in enumerate(choices):
+        probes += [[*first[:i], t, *first[i + 1:]] for t in texts[1:]]
+    return probes
+
+
+def _parses(parser, text: str) -> bool:
+    from hydra.errors import OverrideParseException
+
     try:
-        circuit_from_config(fields, n_qubits=n_qubits, n_layers=c.layers, n_features=n_features, n_actions=1)
-    except (ValueError, TypeError, IndexError) as exc:
-        raise ConfigError(f"circuit {c.circuit.name!r}: {exc}") from None
+        (override,) = parser.parse_overrides([text])
+    except OverrideParseException:
+        return False
+    return not override.is_sweep_override()
+
+
+def one_line(exc: Exception, overrides: list[str] = ()) -> str:
+    """Hydra's "Error merging override k=v" + OmegaConf's reason as one line."""
+    text = f"{exc}\n{exc.__cause__}" if exc.__cause__ is not None else str(exc)
+    if "Could not override 'circuit'" in text:  # only arch=pqc has a circuit group
+        given = next((o for o in overrides if o.lstrip("+").startswith("circuit=")), "circuit=...")
+        return (f"{given.lstrip('+')} needs arch=pqc: the other archs have their circuit built in; "
+                f"expected arch=pqc {given.lstrip('+')}")
+    if "Could not override 'hydra.launcher." in text:  # joblib's keys need the joblib launcher
+        given = next((o for o in overrides if o.startswith("hydra.launcher.")), "hydra.launcher...")
+        return (f"{given} is a key of a sweep launcher, and this command has none; add "
+                f"hydra/launcher=local (joblib, -m runs) or hydra/launcher=slurm, e.g. "
+                f"-m hydra/launcher=local {given}")
+    lines = [ln.strip() for ln in text.strip().splitlines() if ln.strip() and not ln.startswith(" ")]
+    if len(lines) > 1 and lines[0].startswith("Error merging override "):
+        return f"{lines[0].removeprefix('Error merging override ')} is not allowed: {lines[1]}"
+    return lines[0] if lines else type(exc).__name__

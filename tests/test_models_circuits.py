@@ -18,16 +18,16 @@ except ImportError:  # pragma: no cover
 
 from qdrl_torchrl.models import CircuitSpec, ReuploadingPQC, get_circuit, register_circuit
 from qdrl_torchrl.models.circuits import (
-    PRESET_FIELDS,
     circuit_from_config,
     circuit_names,
     entangler_gates,
+    preset_fields,
     released_feature_table,
 )
 from qdrl_torchrl.models.pennylane_backend import pennylane_expectations
 from test_models_pqc import _randomise, _require_pennylane
 
-PRESETS = tuple(PRESET_FIELDS)
+PRESETS = tuple(preset_fields())
 
 
 def _all_grads(net, x, q, weights):
@@ -300,11 +300,16 @@ def test_config_checks(fields, match):
         circuit_from_config(fields, n_layers=2, n_features=3, n_actions=3)
 
 
-def test_every_preset_has_its_config_file_with_the_same_fields():
-    from pathlib import Path
-
+def test_the_presets_are_the_circuit_files():
+    """The registry's presets are read from conf/circuit/*.yaml (no second copy in the code)."""
     from omegaconf import OmegaConf
 
-    conf = Path(__file__).resolve().parent.parent / "conf" / "circuit"
-    for name, fields in PRESET_FIELDS.items():
-        assert OmegaConf.to_container(OmegaConf.load(conf / f"{name}.yaml")) == fields, name
+    from qdrl_torchrl.resources import CONF_DIR
+
+    files = sorted(p.stem for p in (CONF_DIR / "circuit").glob("*.yaml"))
+    assert sorted(PRESETS) == files and set(files) <= set(circuit_names())
+    for name in files:
+        fields = OmegaConf.to_container(OmegaConf.load(CONF_DIR / "circuit" / f"{name}.yaml"))
+        assert preset_fields()[name] == fields, name
+        kw = dict(n_layers=2, n_features=3, n_actions=3)
+        assert get_circuit(name, **kw) == circuit_from_config(fields, **kw), name

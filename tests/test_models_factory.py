@@ -69,8 +69,14 @@ def test_pqc3_feature_mapping_of_the_dynamic_world():
     "args,kwargs,match",
     [
         (("cnn", 3, 3), dict(layers=2), "arch: expected one of"),
-        (("pqc1", 3, 3), dict(), "layers: expected an int >= 1"),
-        (("pqc1", 3, 3), dict(layers=0), "layers: expected an int >= 1"),
+        (("pqc1", 3, 3), dict(), "n_layers: expected an int in 1..200; got None"),
+        (("pqc1", 3, 3), dict(layers=0), "n_layers: expected an int in 1..200; got 0"),
+        (("pqc1", 3, 3), dict(layers=201), "n_layers: expected an int in 1..200; got 201"),
+        (("pqc", 3, 3), dict(layers=2, circuit={"name": "x", "encoding": "x", "n_qubits": 0}),
+         "n_qubits: expected an int >= 1; got 0"),
+        (("pqc1", 3, 3), dict(layers=2, n_qubits=-3), "n_qubits: expected an int >= 1; got -3"),
+        (("pqc1", 3, 3), dict(layers=2, readout=[[0], [1]]), "readout: expected 3 qubit lists"),
+        (("pqc1", 3, 3), dict(layers=2, readout=[[0], [1], [3]]), r"readout: expected qubits in \[0, 3\)"),
         (("pqc3", 3, 3), dict(layers=2, units=[8, 8]), "units: expected None"),
         (("nn", 3, 3), dict(layers=2, units=[8, 8]), "layers: expected None"),
         (("nn", 3, 3), dict(), "units: expected a list of 2 positive ints"),
@@ -210,3 +216,26 @@ def test_circuits_by_name_fields_or_spec_and_their_labels():
     assert model_label("nn", units=[16, 8]) == ("nn", "16x8")
     with pytest.raises(ValueError, match="circuit: expected n_actions == 2"):
         make_qnet("pqc", 3, 2, circuit=spec)
+
+
+def test_one_route_from_a_name_its_fields_or_the_alias():
+    """arch="pqc1", arch="pqc" with circuit="pqc1" and with the fields of conf/circuit/pqc1.yaml
+    build the same spec (and, seeded alike, the same parameters)."""
+    import torch
+
+    from qdrl_torchrl.models.circuits import preset_fields
+
+    nets = []
+    for arch, circuit in (("pqc1", None), ("pqc", "pqc1"), ("pqc", preset_fields()["pqc1"])):
+        torch.manual_seed(0)
+        nets.append(make_qnet(arch, 4, 2, layers=3, circuit=circuit, n_qubits=4, readout="pairs")[0].module)
+    assert nets[0].spec == nets[1].spec == nets[2].spec
+    assert nets[0].spec.readout == ((0, 1), (2, 3))
+    for other in nets[1:]:
+        assert torch.equal(nets[0].theta, other.theta)
+
+
+def test_readout_as_lists_of_qubit_products():
+    net = make_qnet("pqc1", 3, 3, layers=2, readout=[[0, 1], [2], [1, 2]])[0].module
+    assert net.spec.readout == ((0, 1), (2,), (1, 2))
+    assert net(__import__("torch").zeros(3)).shape == (3,)

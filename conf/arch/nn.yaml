@@ -3,5 +3,4 @@
 # python -m qdrl_torchrl.train arch=nn units=[64,32]
 arch:
   name: nn
-layers: null
 units: ${oc.select:paper_sizes.nn,[256,128]}   # the world's paper size, else (256;128)

@@ -24,8 +24,11 @@ The parameters are ``theta (L + initial_block, Q, n_var)``, ``input_scale (L, Q,
 Presets (see ``docs/MODELS.md`` for their sources): ``pqc1``, ``pqc3`` (the paper's PQC-1 and
 PQC-3), ``pqc1_released``, ``pqc3_released`` (the same circuits with the feature wiring of the
 paper's released code), ``hea`` (a hardware-efficient ansatz) and ``alltoall`` (all-to-all CZ with
-an RY-RZ encoding).  ``get_circuit(name, ...)`` builds one; ``register_circuit(name, builder)``
-adds one; :func:`circuit_from_config` builds one from plain fields (a ``conf/circuit/*.yaml``).
+an RY-RZ encoding).  They are the files ``conf/circuit/<name>.yaml`` (shipped in the wheel as
+``qdrl_torchrl/conf/circuit``), read once at import: the files are the only definition.
+``get_circuit(name, ...)`` builds one; ``register_circuit(name, builder)`` adds one;
+:func:`circuit_from_config` builds one from plain fields (a ``conf/circuit/*.yaml``);
+:func:`read_circuit_file` reads such a file, naming file, line and key in its errors.
 """
 
 from __future__ import annotations
@@ -52,7 +55,10 @@ __all__ = [
     "readout_qubits",
     "released_feature_table",
     "check_readout_fits",
+    "check_layers",
     "circuit_from_config",
+    "preset_fields",
+    "read_circuit_file",
     "circuit_names",
     "get_circuit",
     "register_circuit",
@@ -64,6 +70,14 @@ ENTANGLER_GATES = ("cz", "cnot", "swap")
 ENTANGLER_PRESETS = ("ring", "chain", "all_to_all", "none")
 FEATURE_RULES = ("qubit", "cyclic", "released_qubit", "released_cyclic")
 READOUT_PRESETS = ("single", "pairs")
+MAX_LAYERS = 200  # re-uploading layers of one circuit
+
+
+def check_layers(n_layers) -> int:
+    """The one rule of a circuit's depth: an int in ``1..MAX_LAYERS`` (ValueError otherwise)."""
+    if isinstance(n_layers, bool) or not isinstance(n_layers, int) or not 1 <= n_layers <= MAX_LAYERS:
+        raise ValueError(f"n_layers: expected an int in 1..{MAX_LAYERS}; got {n_layers!r}")
+    return n_layers
 
 
 def _int(name: str, value, minimum: int) -> int:
@@ -122,7 +136,7 @@ class CircuitSpec:
 
     def __post_init__(self):
         q = _int("n_qubits", self.n_qubits, 1)
-        n_l = _int("n_layers", self.n_layers, 1)
+        n_l = check_layers(self.n_layers)
         n_f = _int("n_features", self.n_features, 1)
         enc = self.encoding_axes
         if isinstance(enc, str) or not isinstance(enc, Sequence) or len(enc) != q:
@@ -276,8 +290,20 @@ def entangler_gates(preset: str, n_qubits: int, gate: str = "cz") -> tuple[tuple
     return tuple((gate, a, b) for a, b in pairs)
 
 
-def readout_qubits(preset: str, n_actions: int) -> tuple[tuple[int, ...], ...]:
-    """``single``: ``<Z_j>`` per action; ``pairs`` (the CartPole baseline): ``<Z_2j Z_2j+1>``."""
+def readout_qubits(preset, n_actions: int) -> tuple[tuple[int, ...], ...]:
+    """``single``: ``<Z_j>`` per action; ``pairs`` (the CartPole baseline): ``<Z_2j Z_2j+1>``;
+    or a list of qubit lists, one per action (``[[0, 1], [2], [1, 2]]``: ``<Z_0 Z_1>``, ``<Z_2>``,
+    ``<Z_1 Z_2>``), returned as tuples (the spec checks the qubits)."""
+    if not isinstance(preset, str):
+        try:
+            lists = [list(r) for r in preset]
+        except TypeError:
+            lists = None
+        if lists is None:
+            raise ValueError(f"readout: expected one of {READOUT_PRESETS} or a list of qubit lists; got {preset!r}")
+        if len(lists) != n_actions:
+            raise ValueError(f"readout: expected {n_actions} qubit lists (one per action); got {len(lists)}")
+        return tuple(tuple(r) for r in lists)
     if preset == "single":
         return tuple((j,) for j in range(n_actions))
     if preset == "pairs":
@@ -395,10 +421,10 @@ def circuit_from_config(
         raise ValueError(f"circuit: expected at least the fields name and encoding; got {sorted(fields)}")
     n_features = _int("n_features", n_features, 1)
     n_actions = _int("n_actions", n_actions, 1)
-    if n_qubits is None:
-        n_qubits = f["n_qubits"] or n_features
+    if n_qubits is None:  # null in the fields: one qubit per feature (0 is refused, not the default)
+        n_qubits = n_features if f["n_qubits"] is None else f["n_qubits"]
     n_qubits = _int("n_qubits", n_qubits, 1)
-    n_layers = _int("n_layers", n_layers, 1)
+    n_layers = check_layers(n_layers)
     enc = f["encoding"]
     enc = (enc,) * n_qubits if isinstance(enc, str) else tuple(enc)
     n_enc = len(enc[0]) if enc and isinstance(enc[0], str) else 0
@@ -410,10 +436,7 @@ def circuit_from_config(
         entangler = entangler_gates(entangler, n_qubits, f["entangler_gate"])
     readout = f["readout"]
     preset = readout if isinstance(readout, str) else None
-    if preset is not None:
-        readout = readout_qubits(readout, n_actions)
-    elif len(readout) != n_actions:
-        raise ValueError(f"readout: expected {n_actions} qubit lists (one per action); got {len(readout)}")
+    readout = readout_qubits(readout, n_actions)
     check_readout_fits(readout, n_qubits, preset)
     return CircuitSpec(
         n_qubits=n_qubits, n_layers=n_layers, n_features=n_features, encoding_axes=enc,
@@ -426,26 +449,6 @@ def circuit_from_config(
 # --------------------------------------------------------------------------------------------
 # presets and registry
 # --------------------------------------------------------------------------------------------
-
-#: The presets as plain fields, the same as their ``conf/circuit/<name>.yaml`` (a test checks).
-PRESET_FIELDS: dict[str, dict] = {
-    # Hohenfeld et al. 2024, Sec. III-B, eq. (7)-(9): PQC-1 and PQC-3
-    "pqc1": {"name": "pqc1", "encoding": "x", "features": "qubit", "variational": "xyz",
-             "entangler": "ring", "entangler_gate": "cz"},
-    "pqc3": {"name": "pqc3", "encoding": "xyx", "features": "cyclic", "variational": "xyz",
-             "entangler": "ring", "entangler_gate": "cz"},
-    # the same circuits with the feature wiring of the paper's released code
-    "pqc1_released": {"name": "pqc1_released", "encoding": "x", "features": "released_qubit",
-                      "variational": "xyz", "entangler": "ring", "entangler_gate": "cz"},
-    "pqc3_released": {"name": "pqc3_released", "encoding": "xyx", "features": "released_cyclic",
-                      "variational": "xyz", "entangler": "ring", "entangler_gate": "cz"},
-    # hardware-efficient ansatz (Kandala et al. 2017's RY-RZ + CNOT-chain layout, re-uploading)
-    "hea": {"name": "hea", "encoding": "y", "features": "qubit", "variational": "yz",
-            "entangler": "chain", "entangler_gate": "cnot"},
-    # all-to-all CZ with an RY-RZ encoding of each qubit's feature (the layout of Jerbi et al. 2021)
-    "alltoall": {"name": "alltoall", "encoding": "yz", "features": "qubit", "variational": "zy",
-                 "entangler": "all_to_all", "entangler_gate": "cz"},
-}
 
 Builder = Callable[..., CircuitSpec]
 _REGISTRY: dict[str, Builder] = {}
@@ -493,5 +496,61 @@ def _preset_builder(fields: dict) -> Builder:
     return build
 
 
-for _name, _fields in PRESET_FIELDS.items():
+def read_circuit_file(path) -> dict:
+    """The fields of one circuit file (``conf/circuit/<name>.yaml`` or a file of your own), checked
+    as text: a YAML error or an unknown key names the file, the line and the key
+    (``my.yaml:3: unknown key 'encodng' (did you mean 'encoding'?)``)."""
+    import difflib
+    from pathlib import Path
+
+    import yaml
+
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ValueError(f"{path}: cannot read the circuit file ({exc})") from None
+    try:
+        root = yaml.compose(text)
+    except yaml.MarkedYAMLError as exc:
+        mark = exc.problem_mark or exc.context_mark
+        where = f"{path}:{mark.line + 1}" if mark is not None else str(path)
+        raise ValueError(f"{where}: not valid YAML ({exc.problem or exc.context}); expected key: value "
+                         "lines (see conf/circuit/hea.yaml)") from None
+    if root is None or not isinstance(root, yaml.MappingNode):
+        raise ValueError(f"{path}: expected key: value lines (the circuit's fields); got no mapping")
+    known = [f.name for f in dataclasses.fields(CircuitFields)]
+    for key_node, _ in root.value:
+        key = key_node.value
+        if key not in known:
+            close = difflib.get_close_matches(str(key), known, n=1)
+            hint = f"did you mean {close[0]!r}?" if close else f"expected one of {', '.join(known)}"
+            raise ValueError(f"{path}:{key_node.start_mark.line + 1}: unknown key {key!r} in a circuit file; {hint}")
+    fields = yaml.safe_load(text)
+    for key in ("name", "encoding"):
+        if key not in fields:
+            raise ValueError(f"{path}: the circuit file has no {key!r}; expected at least name and encoding")
+    return fields
+
+
+def _preset_order(name: str) -> tuple:
+    """The paper's circuits first (pqc1, pqc3), then their variants, then the others by name."""
+    return (0 if re.fullmatch(r"pqc\d+", name) else 1 if name.startswith("pqc") else 2, name)
+
+
+def preset_fields() -> dict[str, dict]:
+    """The presets' plain fields by name, read from the package's ``conf/circuit/*.yaml``."""
+    from qdrl_torchrl.resources import CONF_DIR
+
+    files = sorted((CONF_DIR / "circuit").glob("*.yaml"), key=lambda p: _preset_order(p.stem))
+    presets = {}
+    for path in files:
+        fields = read_circuit_file(path)
+        if fields["name"] != path.stem:
+            raise ValueError(f"{path}: name {fields['name']!r}; expected the file's name {path.stem!r}")
+        presets[path.stem] = fields
+    return presets
+
+
+for _name, _fields in preset_fields().items():
     register_circuit(_name, _preset_builder(_fields))

@@ -7,9 +7,16 @@ from collections.abc import Mapping, Sequence
 
 from torch import nn
 
-from qdrl_torchrl.models.circuits import CircuitSpec, circuit_from_config, circuit_names, readout_qubits
-from qdrl_torchrl.models.mlp import MLP, check_units
-from qdrl_torchrl.models.pqc import BACKENDS, ReuploadingPQC, spec_from_arguments
+from qdrl_torchrl.models.circuits import (
+    CircuitSpec,
+    check_readout_fits,
+    circuit_from_config,
+    circuit_names,
+    get_circuit,
+    readout_qubits,
+)
+from qdrl_torchrl.models.mlp import MLP
+from qdrl_torchrl.models.pqc import BACKENDS, ReuploadingPQC
 from qdrl_torchrl.models.value_module import QuantumValueModule
 
 __all__ = ["ARCHS", "arch_names", "make_qnet", "make_circuit", "model_label", "parameter_groups", "count_parameters"]
@@ -30,31 +37,32 @@ def count_parameters(module: nn.Module) -> int:
 
 def make_circuit(
     circuit: str | Mapping | CircuitSpec, n_features: int, n_actions: int, *,
-    layers: int | None = None, n_qubits: int | None = None, readout: str | None = None,
+    layers: int | None = None, n_qubits: int | None = None, readout=None,
 ) -> CircuitSpec:
-    """The circuit of a PQC Q-network: a registered name, plain fields (a ``conf/circuit`` file,
-    see :func:`~qdrl_torchrl.models.circuits.circuit_from_config`) or a spec (checked against the
-    world's ``n_features`` and ``n_actions``).  ``readout`` (``single``/``pairs``), if given,
-    replaces the circuit's readout."""
+    """The circuit of a PQC Q-network: a registered name (its ``conf/circuit`` file), plain fields
+    (a ``conf/circuit`` file, see :func:`~qdrl_torchrl.models.circuits.circuit_from_config`) or a
+    spec (checked against the world's ``n_features`` and ``n_actions``).  ``readout``
+    (``single``, ``pairs`` or a list of qubit lists, one per action), if given, replaces the
+    circuit's readout.  A name and its fields give the same spec: one route."""
     if isinstance(circuit, CircuitSpec):
         for name, want in (("n_features", n_features), ("n_actions", n_actions)):
             if getattr(circuit, name) != want:
                 raise ValueError(f"circuit: expected {name} == {want} (the world's); got {getattr(circuit, name)}")
         spec = circuit
-    else:
-        if layers is None or isinstance(layers, bool) or not isinstance(layers, int) or layers < 1:
-            raise ValueError(f"layers: expected an int >= 1 for a PQC; got {layers!r}")
-        if isinstance(circuit, str):
-            if circuit not in circuit_names():
-                raise ValueError(f"circuit: expected one of {circuit_names()} or a circuit's fields; got {circuit!r}")
-            return spec_from_arguments(n_qubits if n_qubits is not None else n_features, layers,
-                                       circuit, n_features, n_actions, readout or "single")
-        if not isinstance(circuit, Mapping):
-            raise ValueError(f"circuit: expected a name, a mapping of fields or a CircuitSpec; got {circuit!r}")
+    elif isinstance(circuit, str):
+        if circuit not in circuit_names():
+            raise ValueError(f"circuit: expected one of {circuit_names()} or a circuit's fields; got {circuit!r}")
+        spec = get_circuit(circuit, n_qubits=n_qubits, n_layers=layers, n_features=n_features, n_actions=n_actions)
+    elif isinstance(circuit, Mapping):
         spec = circuit_from_config(circuit, n_qubits=n_qubits, n_layers=layers,
                                    n_features=n_features, n_actions=n_actions)
+    else:
+        raise ValueError(f"circuit: expected a name, a mapping of fields or a CircuitSpec; got {circuit!r}")
     if readout is not None:
-        spec = dataclasses.replace(spec, readout=readout_qubits(readout, n_actions))
+        qubits = readout_qubits(readout, n_actions)
+        check_readout_fits(qubits, spec.n_qubits, readout if isinstance(readout, str) else None)
+        if qubits != spec.readout:
+            spec = dataclasses.replace(spec, readout=qubits)
     return spec
 
 
@@ -89,8 +97,11 @@ def make_qnet(
     units: Sequence[int] | None = None,
     circuit: str | Mapping | CircuitSpec | None = None,
     n_qubits: int | None = None,
-    readout: str | None = None,
+    readout=None,
     backend: str = "fast",
+    shots: int | None = None,
+    gradient: str = "exact",
+    noise: float | None = None,
 ) -> tuple[QuantumValueModule, int]:
     """Build the Q-network as a ``QuantumValueModule``.
 
@@ -106,9 +117,16 @@ def make_qnet(
         circuit: for ``arch="pqc"``: a registered name, a circuit's plain fields (a
             ``conf/circuit/*.yaml``) or a :class:`CircuitSpec`.
         n_qubits: PQC qubits; default one per feature (or the circuit file's ``n_qubits``).
-        readout: PQC readout preset replacing the circuit's, ``"single"`` (``<Z_j> w_j``) or
-            ``"pairs"`` (``<Z_2j Z_2j+1> w_j``); default the circuit's own.
+        readout: PQC readout replacing the circuit's, ``"single"`` (``<Z_j> w_j``),
+            ``"pairs"`` (``<Z_2j Z_2j+1> w_j``) or a list of qubit lists, one per action
+            (``[[0, 1], [2], [1, 2]]``); default the circuit's own.
         backend: PQC simulator, ``"fast"`` or ``"pennylane"`` (needs the ``pennylane`` extra).
+        shots: PQC readouts as ``N``-shot estimates (:class:`~qdrl_torchrl.models.shots.ShotPQC`);
+            None: exact expectation values.
+        gradient: ``"exact"`` (autograd) or ``"parameter_shift"`` (shifted circuits, with
+            ``shots`` each; :mod:`~qdrl_torchrl.models.shots`).
+        noise: depolarizing probability after every gate (exact density matrix, up to 6
+            qubits: :class:`~qdrl_torchrl.models.noise.NoisyPQC`); None or 0: noise-free.
 
     Returns:
         ``(module, n_params)``: the value module (``"observation"`` -> ``"action_value"``) and its
@@ -121,9 +139,6 @@ def make_qnet(
     """
     if arch not in arch_names():
         raise ValueError(f"arch: expected one of {arch_names()}; got {arch!r}")
-    for name, v in (("n_features", n_features), ("n_actions", n_actions)):
-        if isinstance(v, bool) or not isinstance(v, int) or v < 1:
-            raise ValueError(f"{name}: expected an int >= 1; got {v!r}")
     if backend not in BACKENDS:
         raise ValueError(f"backend: expected one of {BACKENDS}; got {backend!r}")
     if arch == "nn":
@@ -133,9 +148,7 @@ def make_qnet(
             raise ValueError(f"n_qubits: expected None for arch 'nn'; got {n_qubits!r}")
         if circuit is not None:
             raise ValueError(f"circuit: expected None for arch 'nn'; got {circuit!r}")
-        if units is None:
-            raise ValueError("units: expected a list of 2 positive ints (u1, u2) for arch 'nn'; got None")
-        net = MLP(n_features, n_actions, check_units(units))
+        net = MLP(n_features, n_actions, units)  # MLP owns the units rule
     else:
         if units is not None:
             raise ValueError(f"units: expected None for arch {arch!r} (it takes layers); got {units!r}")
@@ -146,9 +159,32 @@ def make_qnet(
         elif circuit is None:
             raise ValueError(f"circuit: expected a circuit name from {circuit_names()}, fields or a spec for arch 'pqc'; got None")
         spec = make_circuit(circuit, n_features, n_actions, layers=layers, n_qubits=n_qubits, readout=readout)
-        net = ReuploadingPQC(spec, backend=backend)
+        net = _make_pqc(spec, backend=backend, shots=shots, gradient=gradient, noise=noise)
     module = QuantumValueModule(net)
     return module, count_parameters(module)
+
+
+def _make_pqc(spec: CircuitSpec, *, backend: str, shots, gradient: str, noise) -> ReuploadingPQC:
+    """``ReuploadingPQC`` (exact, noise-free: today's module), else the shot or noise module; every
+    one counts its circuit executions (:func:`~qdrl_torchrl.models.shots.execution_counts`)."""
+    from qdrl_torchrl.models.noise import NoisyPQC, check_noise
+    from qdrl_torchrl.models.shots import ShotPQC, attach_counter, check_gradient, check_shots
+
+    check_shots(shots)
+    check_gradient(gradient)
+    noisy = noise is not None and check_noise(noise) > 0
+    if (shots is not None or gradient != "exact" or noisy) and backend != "fast":
+        raise ValueError(f"backend: expected 'fast' with shots, parameter_shift or noise; got {backend!r}")
+    if noisy:
+        if gradient != "exact":
+            raise ValueError(f"gradient: expected 'exact' with noise; got {gradient!r}")
+        net = NoisyPQC(spec, noise=noise, shots=shots)
+    elif shots is not None or gradient != "exact":
+        net = ShotPQC(spec, shots=shots, gradient=gradient)
+    else:
+        net = ReuploadingPQC(spec, backend=backend)
+    attach_counter(net)
+    return net
 
 
 def parameter_groups(

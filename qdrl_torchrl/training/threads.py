@@ -45,11 +45,16 @@ def auto_torch_threads(*, arch: str, n_qubits: int | None, cores: int, parallel_
     return max(1, cores // max(1, parallel_jobs))
 
 
+def check_torch_threads(setting):
+    """The one rule of ``torch_threads``: ``auto`` or a positive integer (ValueError otherwise)."""
+    if setting != "auto" and (isinstance(setting, bool) or not isinstance(setting, int) or setting < 1):
+        raise ValueError(f"torch_threads={setting!r} is not allowed; expected auto or a positive integer")
+    return setting
+
+
 def resolve_torch_threads(setting, *, arch: str, n_qubits: int | None, cores: int,
                           parallel_jobs: int = 1) -> int:
     """The thread count of a run: ``setting`` itself if it is a positive integer, else ``auto``'s."""
-    if setting == "auto":
+    if check_torch_threads(setting) == "auto":
         return auto_torch_threads(arch=arch, n_qubits=n_qubits, cores=cores, parallel_jobs=parallel_jobs)
-    if isinstance(setting, bool) or not isinstance(setting, int) or setting < 1:
-        raise ValueError(f"torch_threads={setting!r} is not allowed; expected auto or a positive integer")
     return setting
