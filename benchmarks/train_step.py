@@ -34,6 +34,7 @@ from hydra import compose, initialize_config_dir
 from qdrl_torchrl.config import CONF_DIR, to_config
 from qdrl_torchrl.training.environments import make_env, make_eval_env, make_gym_env
 from qdrl_torchrl.training.evaluation import episode_seeds, eval_seed, run_episodes
+from qdrl_torchrl.plan import make_plan
 from qdrl_torchrl.training.loop import build_agent, train
 
 ARCHES = {"nn": "+model=nn-256x128", "pqc1": "+model=pqc1-L36", "pqc3": "+model=pqc3-L24"}
@@ -66,7 +67,7 @@ def measure(world: str, arch: str, iterations: int, threads: int) -> dict:
     torch.set_num_threads(threads)
     config = config_for(world, arch, iterations)
     with tempfile.TemporaryDirectory() as tmp:
-        result = train(config, Path(tmp))
+        result = train(make_plan(config).with_run(Path(tmp), config.seed))
     torch.set_num_threads(1)
     phase = result["phase_s"]
     # the random-fill frames are in phase["env"] too: scale them out by their share of steps
@@ -96,7 +97,7 @@ def eval_overhead(world: str, arch: str, repeats: int = 5) -> dict:
     world_cfg = config.env
     env = make_env(world_cfg.kind, world_cfg.gym_id, max_episode_steps=world_cfg.max_episode_steps)
     torch.manual_seed(0)
-    actor = build_agent(config, env).actor
+    actor = build_agent(make_plan(config), env).actor
     env.close()
     eval_envs = make_eval_env(world_cfg.kind, world_cfg.gym_id, n_envs=config.eval.episodes,
                               max_episode_steps=world_cfg.max_episode_steps)

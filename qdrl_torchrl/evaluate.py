@@ -62,11 +62,11 @@ def greedy_episode(actor, env, seed: int, max_steps: int, frames: bool = False):
 def main(argv: list[str] | None = None) -> dict:
     args = parse_args(argv)
     from qdrl_torchrl.quiet import quiet_torchrl
-    from qdrl_torchrl.train import torch_threads_of
+    from qdrl_torchrl.plan import make_plan
     from qdrl_torchrl.training.checkpoint import load_checked
     from qdrl_torchrl.training.environments import make_env, make_eval_env, make_gym_env
-    from qdrl_torchrl.training.evaluation import eval_mode, evaluate
-    from qdrl_torchrl.training.loop import build_agent, world_is_static
+    from qdrl_torchrl.training.evaluation import evaluate
+    from qdrl_torchrl.training.loop import build_agent
 
     quiet_torchrl()
     run_dir = args.run_dir
@@ -75,7 +75,12 @@ def main(argv: list[str] | None = None) -> dict:
     except ConfigError as exc:
         print(f"error: {run_dir / 'config.yaml'}: {exc}", file=sys.stderr)
         sys.exit(2)
-    torch.set_num_threads(torch_threads_of(cfg))
+    try:
+        plan = make_plan(cfg)
+    except ConfigError as exc:
+        print(f"error: {run_dir / 'config.yaml'}: {exc}", file=sys.stderr)
+        sys.exit(2)
+    torch.set_num_threads(plan.torch_threads)
     world = cfg.env
     if args.out is not None and args.out.suffix.lower() == ".png" and world.kind != "turtlebot":
         print(f"error: out={args.out}: a .png trajectory draws Turtlebot worlds only; expected a .gif",
@@ -83,7 +88,7 @@ def main(argv: list[str] | None = None) -> dict:
         sys.exit(2)
     env = make_env(world.kind, world.gym_id, max_episode_steps=world.max_episode_steps,
                    progress_margin=world.progress_margin)
-    agent = build_agent(cfg, env)
+    agent = build_agent(plan, env)
     env.close()
     try:
         load_checked(run_dir / "checkpoint.pt", agent.loss_module)
@@ -91,7 +96,7 @@ def main(argv: list[str] | None = None) -> dict:
         print(f"error: {exc}", file=sys.stderr)
         sys.exit(2)
     episodes = args.episodes or cfg.eval.episodes
-    mode = eval_mode(world.kind, world_is_static(world))
+    mode = plan.eval_mode
     eval_env = make_eval_env(world.kind, world.gym_id, n_envs=1 if mode == "single-deterministic" else episodes,
                              max_episode_steps=world.max_episode_steps, progress_margin=world.progress_margin)
     result = evaluate(eval_env, agent.actor, n_episodes=episodes, max_steps=world.max_episode_steps, mode=mode,

@@ -3,14 +3,15 @@
 The only place that sees the Hydra config: it checks it (``qdrl_torchrl.config``), fixes the
 seed, makes the run directory and hands the typed ``Config`` to ``training.loop.train``.
 Rerunning the same command skips a complete run and resumes an interrupted one from its
-checkpoint (an unseeded command: the one run of the same config). Ctrl-C or SIGTERM stops at the
-next episode end with a checkpoint (exit 130 or 143).
+checkpoint (an unseeded command: the one run of the same config). Ctrl-C, SIGTERM or SIGUSR2 stops
+after the iteration in progress with a checkpoint (exit 130, 143 or 140); in a SLURM job of a
+sweep, SIGUSR2 (the time limit is near) then requeues the job through submitit (``run_job``).
 Multirun sweeps: ``python -m qdrl_torchrl.train -m +sweep=static_3x3`` (see ``conf/sweep``).
 """
 
 from __future__ import annotations
 
-import dataclasses
+import os
 import secrets
 import shlex
 import sys
@@ -20,7 +21,8 @@ import hydra
 import torch
 from omegaconf import DictConfig, OmegaConf
 
-from qdrl_torchrl.config import CONF_DIR, Config, ConfigError, check_overrides, to_config
+from qdrl_torchrl.config import CONF_DIR, ConfigError, check_overrides, to_config
+from qdrl_torchrl.plan import RunPlan, make_plan
 from qdrl_torchrl.quiet import quiet_torchrl
 
 # Keys that do not change what a run computes: a resumed run may differ in them.
@@ -32,36 +34,22 @@ def fail(message: str) -> None:
     sys.exit(2)
 
 
-def torch_threads_of(config: Config) -> int:
-    """``config.torch_threads`` as a number for this process (``auto``: ``training/threads.py``)."""
+def parallel_jobs() -> int:
+    """Runs sharing this machine's cores: a local joblib sweep runs ``n_jobs`` at a time."""
     from hydra.core.hydra_config import HydraConfig
     from hydra.types import RunMode
 
-    from qdrl_torchrl.training.threads import available_cores, parallel_jobs_of, resolve_torch_threads
+    from qdrl_torchrl.training.threads import available_cores, parallel_jobs_of
 
-    n_qubits = None
-    if config.torch_threads == "auto" and config.arch.name != "nn":
-        n_qubits = network_dims(config)[2]
-    cores = available_cores()
-    n_jobs = None  # a local joblib sweep runs n_jobs runs at a time
+    n_jobs = None
     if HydraConfig.initialized() and HydraConfig.get().mode == RunMode.MULTIRUN:
         n_jobs = HydraConfig.get().launcher.get("n_jobs")
-    return resolve_torch_threads(config.torch_threads, arch=config.arch.name, n_qubits=n_qubits,
-                                 cores=cores, parallel_jobs=parallel_jobs_of(n_jobs, cores))
+    return parallel_jobs_of(n_jobs, available_cores())
 
 
-def run_label(cfg: DictConfig) -> tuple[str, str]:
-    """``(arch, size)`` of the run's Q-network: ``("nn", "256x128")``, ``("pqc1", "L36")``, or for
-    ``arch=pqc`` the circuit's name (``("hea", "L20")``)."""
-    from qdrl_torchrl.models import model_label
-
-    circuit = cfg.get("circuit")
-    return model_label(cfg.arch.name, circuit=None if circuit is None else OmegaConf.to_container(circuit),
-                       layers=cfg.layers, units=cfg.units)
-
-
-def prepare_run_dir(cfg: DictConfig) -> tuple[Path, int, DictConfig]:
-    """Fix the seed, name the run, and check that an existing run dir holds the same run.
+def prepare_run_dir(plan: RunPlan, resolved: dict) -> tuple[RunPlan, dict]:
+    """Fix the seed, name the run, and check that an existing run dir holds the same run; returns
+    the plan with its run dir and seed, and the resolved config to save (seed included).
 
     Without ``seed``, the run is the one run of the same config under ``out_dir`` (resumed or
     skipped), else a new run with a seed drawn from the OS.
@@ -69,18 +57,18 @@ def prepare_run_dir(cfg: DictConfig) -> tuple[Path, int, DictConfig]:
     from qdrl_torchrl.training import run_dir as rd
     from qdrl_torchrl.training import run_files
 
-    arch, size = run_label(cfg)
-    seed = cfg.seed
-    run_dir = Path(cfg.run_dir) if cfg.run_dir else None
-    resolved = OmegaConf.create(OmegaConf.to_container(cfg, resolve=True))
+    config = plan.config
+    seed = config.seed
+    run_dir = Path(config.run_dir) if config.run_dir else None
+    resolved = OmegaConf.create(resolved)
     if seed is None and run_dir is not None and (run_dir / run_files.CONFIG).is_file():
         seed = OmegaConf.load(run_dir / run_files.CONFIG).seed  # resume an OS-seeded run
     if seed is None and run_dir is None:
-        prefix = run_files.run_name(cfg.env.name, arch, size, seed="")
-        same = rd.same_config_runs(Path(cfg.out_dir), prefix, resolved, VOLATILE_KEYS)
+        prefix = run_files.run_name(config.env.name, plan.arch, plan.size, seed="")
+        same = rd.same_config_runs(Path(config.out_dir), prefix, resolved, VOLATILE_KEYS)
         incomplete = [d for d in same if run_files.read_summary(d) is None]
         if len(incomplete) > 1:
-            raise ConfigError(f"{len(incomplete)} incomplete runs of this config in out_dir={cfg.out_dir}: "
+            raise ConfigError(f"{len(incomplete)} incomplete runs of this config in out_dir={config.out_dir}: "
                               f"{', '.join(d.name for d in incomplete)}; expected seed=N or run_dir=... "
                               "to say which one to resume")
         if same:
@@ -91,8 +79,7 @@ def prepare_run_dir(cfg: DictConfig) -> tuple[Path, int, DictConfig]:
                       "pass seed=N for a new run")
     if seed is None:
         seed = secrets.randbelow(2**31)
-    name = run_files.run_name(cfg.env.name, arch, size, seed)
-    run_dir = run_dir or Path(cfg.out_dir) / name
+    run_dir = run_dir or Path(config.out_dir) / run_files.run_name(config.env.name, plan.arch, plan.size, seed)
     resolved.seed = seed
     saved = run_dir / run_files.CONFIG
     if saved.is_file():
@@ -100,46 +87,25 @@ def prepare_run_dir(cfg: DictConfig) -> tuple[Path, int, DictConfig]:
         if diff:
             raise ConfigError(f"run_dir={run_dir} holds a run with a different config "
                               f"(keys differ: {', '.join(diff)}); expected the same config or a new run_dir")
-    return run_dir, seed, resolved
+    return plan.with_run(run_dir, seed), OmegaConf.to_container(resolved)
 
 
-def network_dims(config: Config) -> tuple[int, int, int | None]:
-    """``(n_features, n_actions, n_qubits)`` of the run's Q-network, from the env's spaces (the
-    circuit's width follows the observation, as when the Q-network is built; None for the NN)."""
-    from qdrl_torchrl.models import make_circuit
-    from qdrl_torchrl.training.environments import make_gym_env
-
-    world, arch = config.env, config.arch.name
-    gym_env = make_gym_env(world.kind, world.gym_id, max_episode_steps=world.max_episode_steps,
-                           progress_margin=world.progress_margin)
-    n_features, n_actions = gym_env.observation_space.shape[-1], int(gym_env.action_space.n)
-    gym_env.close()
-    if arch == "nn":
-        return n_features, n_actions, None
-    circuit = arch if config.circuit is None else dataclasses.asdict(config.circuit)
-    try:
-        n_qubits = make_circuit(circuit, n_features, n_actions, layers=config.layers,
-                                readout=config.arch.readout).n_qubits
-    except ValueError as exc:
-        raise ConfigError(f"arch={arch} on env={world.name}: {exc}") from None
-    return n_features, n_actions, n_qubits
-
-
-def check_resources(config) -> None:
+def check_resources(plan: RunPlan) -> None:
     """What must hold before a run dir is made: the device, the output folder, the memory."""
     from qdrl_torchrl.training import run_dir as rd
 
+    config = plan.config
     rd.check_device(config.device)
     if config.run_dir:
         rd.check_out_dir(Path(config.run_dir), key="run_dir")
     else:
         rd.check_out_dir(Path(config.out_dir))
-    arch = config.arch.name
-    n_features, n_actions, n_qubits = network_dims(config)
     params, needed = rd.memory_estimate(
-        arch=arch, n_features=n_features, n_actions=n_actions, units=config.units, n_qubits=n_qubits,
-        layers=config.layers, batch_size=config.algo.batch_size, buffer_size=config.algo.buffer_size)
-    size = f"units={list(config.units)}" if arch == "nn" else f"arch={arch} layers={config.layers} on {n_qubits} qubits"
+        arch=config.arch.name, n_features=plan.n_features, n_actions=plan.n_actions, units=config.units,
+        n_qubits=plan.n_qubits, layers=config.layers, batch_size=config.algo.batch_size,
+        buffer_size=config.algo.buffer_size)
+    size = (f"units={list(config.units)}" if not plan.quantum
+            else f"arch={config.arch.name} layers={config.layers} on {plan.n_qubits} qubits")
     rd.check_memory(size, params, needed, rd.available_memory(config.device))
 
 
@@ -164,22 +130,60 @@ def resume_hint(command: str, seed: int) -> str:
 
 
 def run(cfg: DictConfig) -> dict | None:
-    """Run (or resume, or skip) the run the config describes; returns its summary."""
+    """Run (or resume, or skip) the run the composed config describes; returns its summary.
+
+    check -> plan -> loop: the config is checked once (``to_config``), the plan made once
+    (``plan.make_plan``), and only the plan goes on."""
+    config = to_config(cfg)
+    plan = make_plan(config, parallel_jobs=parallel_jobs())
+    if os.environ.get("SUBMITIT_EXECUTOR") == "slurm":
+        return run_job(plan, OmegaConf.to_container(cfg, resolve=True))
+    return run_plan(plan, OmegaConf.to_container(cfg, resolve=True))
+
+
+def run_job(plan: RunPlan, resolved: dict) -> dict | None:
+    """``run_plan`` as a task of a SLURM sweep (hydra-submitit-launcher's job).
+
+    submitit's own handlers would act wherever the run is: on SIGUSR2 (``--signal=USR2@
+    signal_delay_s``, before the time limit) it requeues the job and exits from inside the
+    training loop. Here SIGTERM and SIGUSR2, from the job's start, ask for a stop at the loop's
+    next safe point (a checkpoint); then SIGUSR2 goes on to submitit's handler, which calls the
+    launcher's ``checkpoint()`` (the same task again: the run resumes from its checkpoint),
+    ``scontrol requeue``s the job and exits, or, after ``max_num_timeout`` time limits, fails the
+    run's job. SIGTERM (``scancel``, ``scontrol requeue``, a preemption) exits 143: SLURM requeues
+    the job or has cancelled it."""
+    import signal
+
+    from qdrl_torchrl.training.signals import Interrupted, StopRequest, pass_on, start_resource_tracker_without
+
+    start_resource_tracker_without(signal.SIGUSR2)
+    with StopRequest():
+        try:
+            return run_plan(plan, resolved)
+        except SystemExit as exc:
+            stop = exc.__cause__
+            if not isinstance(stop, Interrupted):
+                raise
+    if stop.signum == signal.SIGUSR2:
+        pass_on(stop.signum)
+    raise SystemExit(stop.exit_status)
+
+
+def run_plan(plan: RunPlan, resolved: dict) -> dict | None:
+    """Run (or resume, or skip) the run of ``plan``; ``resolved`` is its config as saved."""
     from qdrl_torchrl.training import run_files
-    from qdrl_torchrl.training.evaluation import eval_mode
-    from qdrl_torchrl.training.loop import train, world_is_static
+    from qdrl_torchrl.training.loop import train
     from qdrl_torchrl.training.run_dir import RunLock
     from qdrl_torchrl.training.signals import Interrupted
 
-    config = to_config(cfg)
-    check_resources(config)
-    torch.set_num_threads(torch_threads_of(config))
-    run_dir, seed, resolved = prepare_run_dir(cfg)
+    check_resources(plan)
+    torch.set_num_threads(plan.torch_threads)
+    plan, resolved = prepare_run_dir(plan, resolved)
+    run_dir, seed = plan.run_dir, plan.seed
     done = run_files.read_summary(run_dir)
     if done is not None:
         print(f"complete already, skipped: {run_dir}")
         return done
-    config = dataclasses.replace(config, seed=seed)
     try:
         run_dir.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
@@ -190,40 +194,60 @@ def run(cfg: DictConfig) -> dict | None:
             print(f"complete already, skipped: {run_dir}")
             return done
         if not (run_dir / run_files.CONFIG).is_file():
-            run_files.write_atomic(run_dir / run_files.CONFIG, OmegaConf.to_yaml(resolved))
+            run_files.write_atomic(run_dir / run_files.CONFIG, OmegaConf.to_yaml(OmegaConf.create(resolved)))
         command = job_command()
-        meta = run_files.make_meta(seed, run_dir.name, eval_mode(config.env.kind, world_is_static(config.env)),
-                                   command)
+        meta = run_files.make_meta(seed, run_dir.name, plan.eval_mode, command)
         meta_path = run_dir / run_files.META
         if not meta_path.is_file():
             run_files.write_json(meta_path, meta)
         print(f"run {run_dir.name}: logs in {run_dir}", flush=True)
         try:
-            result = train(config, run_dir, command)
+            result = train(plan, command)
         except Interrupted as stop:
             where = (f"checkpoint at iteration {stop.iteration} in {run_dir}" if stop.iteration is not None
                      else "no checkpoint yet (still in the random warm-up)")
             print(f"{stop}: {where}; resume with: {resume_hint(command, seed)}", file=sys.stderr, flush=True)
-            raise SystemExit(stop.exit_status) from None
-        arch, size = run_label(cfg)
-        summary = {
-            "arch": arch, "env": cfg.env.name, "size": size,
-            "layers": cfg.layers, "units": None if cfg.units is None else list(cfg.units),
-            "seed": seed, **result, "complete": True,
-        }
-        run_files.write_json(run_dir / run_files.SUMMARY, summary)
-        from qdrl_torchrl.analysis.run_curve import save_run_curve
-
-        try:  # a picture for the person who started the run; the run itself is complete already
-            save_run_curve(run_dir)
-        except (OSError, ValueError) as exc:
-            print(f"warning: no curve.png ({exc}); redraw it with python -m qdrl_torchrl.analysis plot {run_dir}",
-                  file=sys.stderr)
-    solved = f"solved at iteration {summary['steps_to_solve']}" if summary["solved"] else "not solved"
-    print(f"done: {solved}; best eval reward {summary['best_eval_reward']:.2f}; "
-          f"{summary['iterations']} iterations in {summary['wall_time_s']:.0f} s; summary in "
-          f"{run_dir / run_files.SUMMARY}")
+            raise SystemExit(stop.exit_status) from stop
+        summary = write_summary(plan, result)
+    print(done_line(plan, summary))
     return summary
+
+
+def write_summary(plan: RunPlan, result: dict) -> dict:
+    """The run's ``summary.json`` (which marks it complete) and its ``curve.png``."""
+    from qdrl_torchrl.training import run_files
+
+    config, run_dir = plan.config, plan.run_dir
+    summary = {
+        "arch": plan.arch, "env": config.env.name, "size": plan.size,
+        "layers": config.layers, "units": None if config.units is None else list(config.units),
+        "seed": plan.seed, **result, "complete": True,
+    }
+    run_files.write_json(run_dir / run_files.SUMMARY, summary)
+    from qdrl_torchrl.analysis.run_curve import save_run_curve
+
+    try:  # a picture for the person who started the run; the run itself is complete already
+        save_run_curve(run_dir)
+    except (OSError, ValueError) as exc:
+        print(f"warning: no curve.png ({exc}); redraw it with python -m qdrl_torchrl.analysis plot {run_dir}",
+              file=sys.stderr)
+    return summary
+
+
+def done_line(plan: RunPlan, summary: dict) -> str:
+    """The line that ends a run: solved or not (and against which threshold), cost, where."""
+    from qdrl_torchrl.training import run_files
+
+    threshold = plan.config.env.solved_threshold
+    if summary["solved"]:
+        solved = f"solved at iteration {summary['steps_to_solve']}"
+    elif threshold is None:
+        solved = "no solve threshold (env.solved_threshold is null): ran the full budget"
+    else:
+        solved = f"not solved (no evaluation above env.solved_threshold={threshold})"
+    return (f"{plan.run_dir.name} done: {solved}; best eval reward {summary['best_eval_reward']:.2f}; "
+            f"{summary['iterations']} iterations in {summary['wall_time_s']:.0f} s; summary in "
+            f"{plan.run_dir / run_files.SUMMARY}")
 
 
 @hydra.main(version_base="1.3", config_path=str(CONF_DIR), config_name="config")
@@ -235,94 +259,36 @@ def hydra_main(cfg: DictConfig) -> None:
         fail(str(exc))
 
 
-def command_line_overrides(argv: list[str]) -> list[str]:
-    """The ``key=value`` overrides among Hydra's command-line arguments (flags start with -)."""
-    return [arg for arg in argv if "=" in arg and not arg.startswith("-")]
-
-
-def check_command_line(argv: list[str]) -> None:
-    """Refuse bad overrides before Hydra runs: malformed, unknown keys and choices, and anything
-    that does not compose or check, so the error is one line. A multirun (``-m``) is checked one
-    value at a time: each value of each sweep once, the other sweeps at their first value."""
-    overrides = command_line_overrides(argv)
-    check_overrides(overrides)
-    flags = [arg for arg in argv if arg.startswith("-")]
-    if not flags:
-        runs = [overrides]
-    elif set(flags) <= {"-m", "--multirun"}:
-        runs = sweep_probes(overrides)
-    else:
-        return  # --help, --cfg, ...: Hydra's own modes
-    from hydra import compose, initialize_config_dir
-
-    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
-        for probe in runs:
-            try:
-                cfg = compose("config", overrides=probe)
-            except Exception as exc:  # Hydra's composition errors
-                raise ConfigError(one_line(exc, probe)) from None
-            to_config(cfg)
-
-
-def sweep_probes(overrides: list[str]) -> list[list[str]]:
-    """Single-run override lists that between them hold every value of every sweep override
-    (``a=1,2 b=x,y`` -> ``[a=1 b=x], [a=2 b=x], [a=1 b=y]``): as many composes as values, not
-    the product. A sweep whose values need Hydra's config loader (``glob()``) is left to Hydra."""
-    from hydra.core.override_parser.overrides_parser import OverridesParser
-    from hydra.errors import HydraException
-
-    parser = OverridesParser.create()
-    choices: list[list[str]] = []
-    for text in overrides:
-        (override,) = parser.parse_overrides([text])
-        if not override.is_sweep_override():
-            choices.append([text])
-            continue
-        try:
-            values = list(dict.fromkeys(override.sweep_string_iterator()))
-        except HydraException:
-            values = []
-        # a value that does not parse back as key=value (quoting) is left to Hydra, not refused
-        texts = [f"{override.get_key_element()}={v}" for v in values]
-        texts = [t for t in texts if _parses(parser, t)]
-        if texts:
-            choices.append(texts)
-    first = [c[0] for c in choices]
-    probes = [first]
-    for i, texts in enumerate(choices):
-        probes += [[*first[:i], t, *first[i + 1:]] for t in texts[1:]]
-    return probes
-
-
-def _parses(parser, text: str) -> bool:
-    from hydra.errors import OverrideParseException
-
-    try:
-        (override,) = parser.parse_overrides([text])
-    except OverrideParseException:
-        return False
-    return not override.is_sweep_override()
-
-
-def one_line(exc: Exception, overrides: list[str] = ()) -> str:
-    """Hydra's "Error merging override k=v" + OmegaConf's reason as one line."""
-    text = f"{exc}\n{exc.__cause__}" if exc.__cause__ is not None else str(exc)
-    if "Could not override 'circuit'" in text:  # only arch=pqc has a circuit group
-        given = next((o for o in overrides if o.lstrip("+").startswith("circuit=")), "circuit=...")
-        return (f"{given.lstrip('+')} needs arch=pqc: the other archs have their circuit built in; "
-                f"expected arch=pqc {given.lstrip('+')}")
-    lines = [ln.strip() for ln in text.strip().splitlines() if ln.strip() and not ln.startswith(" ")]
-    if len(lines) > 1 and lines[0].startswith("Error merging override "):
-        return f"{lines[0].removeprefix('Error merging override ')} is not allowed: {lines[1]}"
-    return lines[0] if lines else type(exc).__name__
+# The command line is checked in qdrl_torchrl.config (one place for every one-line refusal).
+from qdrl_torchrl.config import check_command_line, command_line_overrides, one_line, sweep_probes  # noqa: E402,F401
 
 
 def main() -> None:
     try:
-        check_command_line(sys.argv[1:])
+        _main()
+    except BrokenPipeError:  # stdout closed by the reader (``train --help | head``): not an error
+        import os
+
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        sys.exit(0)
+
+
+def _main() -> None:
+    try:
+        single = check_command_line(sys.argv[1:])
     except ConfigError as exc:
         fail(str(exc))
-    hydra_main()
+    if single is None:
+        from qdrl_torchrl.slurm import register
+
+        register()  # hydra/launcher=slurm: our submitit launcher (qdrl_torchrl/slurm.py)
+        hydra_main()  # multirun, --help, --cfg ...: Hydra's own launcher and modes
+        return
+    quiet_torchrl()
+    try:
+        run(single)
+    except ConfigError as exc:
+        fail(str(exc))
 
 
 if __name__ == "__main__":

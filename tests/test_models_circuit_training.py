@@ -65,13 +65,14 @@ def test_yaml_ansatz_trains_and_names_its_run(trained):
 def test_evaluate_rebuilds_the_trained_circuit(trained):
     from qdrl_torchrl import evaluate
     from qdrl_torchrl.training.environments import make_env
+    from qdrl_torchrl.plan import make_plan
     from qdrl_torchrl.training.loop import build_agent
 
     out, summary = trained
     run_dir = out / "3x3-yaml_ansatz-L3-seed5"
     cfg = load_run_config(run_dir / "config.yaml")
     env = make_env(cfg.env.kind, cfg.env.gym_id, max_episode_steps=cfg.env.max_episode_steps)
-    net = build_agent(cfg, env).actor.module[0].module
+    net = build_agent(make_plan(cfg), env).actor.module[0].module
     env.close()
     assert net.spec == circuit_from_config(FIELDS, n_layers=3, n_features=3, n_actions=3)
     result = evaluate.main([f"run_dir={run_dir}"])

@@ -9,7 +9,13 @@ from hydra import compose, initialize_config_dir
 from hydra.core.hydra_config import HydraConfig
 
 from qdrl_torchrl.config import CONF_DIR, ConfigError, to_config
-from qdrl_torchrl.train import torch_threads_of
+from qdrl_torchrl.plan import make_plan
+from qdrl_torchrl.train import parallel_jobs
+
+
+def torch_threads_of(config):
+    """The threads the entry point gives a run of ``config`` (its plan's)."""
+    return make_plan(config, parallel_jobs=parallel_jobs()).torch_threads
 from qdrl_torchrl.training.threads import (
     auto_torch_threads,
     available_cores,

@@ -78,6 +78,7 @@ def test_renamed_parameter_keys_are_refused(runs):
     """A checkpoint whose circuit parameters sit under other names (``...circuit.theta``) is not loaded."""
     from qdrl_torchrl.config import to_config
     from qdrl_torchrl.training.environments import make_env
+    from qdrl_torchrl.plan import make_plan
     from qdrl_torchrl.training.loop import build_agent
 
     payload = ckpt.load_checkpoint(runs["pqc1"] / "checkpoint.pt")
@@ -85,7 +86,7 @@ def test_renamed_parameter_keys_are_refused(runs):
     assert renamed.keys() != payload["loss_module"].keys()
     config = to_config(compose_cfg("env=3x3", "+model=pqc1-L12", *TINY))
     env = make_env(config.env.kind, config.env.gym_id, max_episode_steps=config.env.max_episode_steps)
-    agent = build_agent(config, env)
+    agent = build_agent(make_plan(config), env)
     env.close()
     expected = dict(agent.loss_module.state_dict())
     with pytest.raises(ckpt.CheckpointError, match=r"missing .*module\.theta.*unexpected .*module\.circuit\.theta"):
@@ -100,6 +101,33 @@ def test_renamed_parameter_keys_are_refused(runs):
     assert all(torch.equal(before[k], v) for k, v in agent.loss_module.state_dict().items())
 
 
+FIX = "a run keeps only its latest checkpoint, so delete it and rerun to train the run again from the start"
+
+
+@pytest.mark.parametrize("cut", [0.5, 0.999])
+def test_a_truncated_checkpoint_says_what_to_do(runs, tmp_path, cut):
+    """Cut anywhere (0.999: the zip reader's seek fails with "Invalid argument"): one line with the fix."""
+    path = tmp_path / "checkpoint.pt"
+    data = (runs["nn"] / "checkpoint.pt").read_bytes()
+    path.write_bytes(data[: int(len(data) * cut)])
+    with pytest.raises(ckpt.CheckpointError) as caught:
+        ckpt.load_checkpoint(path)
+    message = str(caught.value)
+    assert message.startswith(f"{path} is corrupt or truncated (") and message.endswith(f"{FIX} (rm {path})")
+    assert "\n" not in message
+
+
+@pytest.mark.parametrize("data", [os.urandom(4096), b"", b"\x80\x02}q\x00."])
+def test_random_bytes_are_not_a_checkpoint(tmp_path, data):
+    path = tmp_path / "checkpoint.pt"
+    path.write_bytes(data)
+    with pytest.raises(ckpt.CheckpointError) as caught:
+        ckpt.load_checkpoint(path)
+    message = str(caught.value)
+    assert message.startswith(f"{path} is {'empty' if not data else 'not a checkpoint'}"), message
+    assert "could run code" not in message and "Unsupported operand" not in message and FIX in message
+
+
 def test_a_truncated_checkpoint_is_one_line_in_evaluate_and_train(runs, tmp_path):
     run_dir = copy_run(runs["nn"], tmp_path / "out" / "3x3-nn-16x16-seed4")
     data = (run_dir / "checkpoint.pt").read_bytes()
@@ -107,7 +135,7 @@ def test_a_truncated_checkpoint_is_one_line_in_evaluate_and_train(runs, tmp_path
     proc = run_module("qdrl_torchrl.evaluate", f"run_dir={run_dir}", cwd=tmp_path, timeout=300)
     assert proc.returncode == 2
     line = one_error_line(proc)
-    assert f"{run_dir / 'checkpoint.pt'} is corrupt or truncated" in line and "delete it to restart" in line
+    assert f"{run_dir / 'checkpoint.pt'} is corrupt or truncated" in line and FIX in line
     (run_dir / "summary.json").unlink()  # an interrupted run: train resumes from the checkpoint
     proc = run_module("qdrl_torchrl.train", "env=3x3", "+model=nn-16x16", f"out_dir={tmp_path / 'out'}", *TINY,
                       cwd=tmp_path, timeout=300)
@@ -128,7 +156,8 @@ def test_disk_full_while_writing_a_checkpoint(tmp_path, monkeypatch):
     with pytest.raises(ckpt.CheckpointError) as caught:
         run(compose_cfg("env=3x3", "+model=nn-16x16", f"out_dir={tmp_path}", *TINY))
     run_dir = tmp_path / "3x3-nn-16x16-seed4"
-    assert str(caught.value).startswith(f"no space left on {run_dir} while writing checkpoint")
+    assert str(caught.value).startswith(f"no space left on {run_dir} while writing checkpoint.pt (nothing was "
+                                        "written); free some space")  # there was no previous one to keep
     assert sorted(p.name for p in run_dir.iterdir() if p.name.endswith(".tmp")) == []
     assert not (run_dir / "summary.json").exists()
 

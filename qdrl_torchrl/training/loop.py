@@ -3,7 +3,7 @@
 collect one step -> store -> sample 64 -> loss -> optimizer step -> target update ->
 epsilon schedule -> evaluate (every ``eval.every``) -> log -> checkpoint (at episode ends).
 
-SIGINT and SIGTERM stop the loop at the next episode end, after a checkpoint (``signals``).
+SIGINT, SIGTERM and SIGUSR2 stop the loop after the iteration in progress, with a checkpoint (``signals``).
 Progress: a tqdm bar on a terminal from the first random step, else (``progress=auto`` in a
 batch job's log) one plain line every few percent.
 """
@@ -17,14 +17,13 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import gymnasium as gym
 import numpy as np
 import torch
-from torchrl.record.loggers.csv import CSVLogger
 from tqdm import tqdm
 
-from qdrl_torchrl.config import Config, EnvConfig
+from qdrl_torchrl.config import Config
 from qdrl_torchrl.models import make_qnet
+from qdrl_torchrl.models.shots import execution_counts
 from qdrl_torchrl.training import checkpoint as ckpt
 from qdrl_torchrl.training.components import (
     make_actor,
@@ -36,8 +35,9 @@ from qdrl_torchrl.training.components import (
     make_target_updater,
 )
 from qdrl_torchrl.training.environments import make_env, make_eval_env, snapshot_wrapper
-from qdrl_torchrl.training.evaluation import check_deterministic, eval_mode, eval_seed, evaluate
-from qdrl_torchrl.training.run_files import CHECKPOINT, add_to_meta, record_resume, remove_empty_dirs, truncate_scalars
+from qdrl_torchrl.plan import RunPlan, world_is_static  # noqa: F401  (world_is_static: also imported from here)
+from qdrl_torchrl.training.evaluation import check_deterministic, eval_seed, evaluate
+from qdrl_torchrl.rundir import CHECKPOINT, ScalarLogger, add_to_meta, record_resume, remove_empty_dirs, truncate_scalars
 from qdrl_torchrl.training.schedule import epsilon_at
 from qdrl_torchrl.training.signals import Interrupted, StopRequest
 
@@ -100,26 +100,14 @@ class Agent:
     n_params: int
 
 
-def world_is_static(env: EnvConfig) -> bool:
-    """Whether a Turtlebot world is deterministic (one goal, nothing moving), from its ``World``."""
-    if env.kind != "turtlebot":
-        return False
-    from qdrl_torchrl.envs import get_world, register_envs
-
-    register_envs()
-    return get_world(gym.spec(env.gym_id).kwargs["world"]).deterministic
-
-
-def build_agent(cfg: Config, env) -> Agent:
-    """The Q-network shaped from the env's specs, wrapped for acting and double-DQN learning."""
+def build_agent(plan: RunPlan, env) -> Agent:
+    """The plan's Q-network (shaped from the env's specs, its circuit the plan's spec), wrapped for
+    acting and double-DQN learning."""
+    cfg = plan.config
     n_features = env.observation_spec["observation"].shape[-1]
     n_actions = env.action_spec.space.n
-    arch, algo = cfg.arch, cfg.algo
-    quantum = arch.name != "nn"
-    circuit = None if cfg.circuit is None else dataclasses.asdict(cfg.circuit)
-    qnet, n_params = make_qnet(arch.name, n_features, n_actions, layers=cfg.layers, units=cfg.units,
-                               circuit=circuit, readout=arch.readout if quantum else None,
-                               backend=arch.backend)
+    algo = cfg.algo
+    qnet, n_params = make_qnet(n_features=n_features, n_actions=n_actions, **plan.qnet_arguments())
     actor = make_actor(qnet.to(cfg.device), env.action_spec)
     policy, egreedy = make_exploration_policy(actor, env.action_spec, algo.eps.start)
     loss_module = make_loss(actor, env.action_spec, gamma=algo.gamma, loss=algo.loss)
@@ -143,45 +131,52 @@ def seed_everything(seed: int) -> None:
     torch.manual_seed(seed)
 
 
-def train(cfg: Config, run_dir: Path, command: str | None = None) -> dict:
-    """Train the run ``cfg`` describes (its seed fixed) in ``run_dir``, resuming from its checkpoint
-    if there is one; a resume is recorded in ``meta.json`` with ``command`` (default: as typed)."""
-    run_dir = Path(run_dir)
+def train(plan: RunPlan, command: str | None = None) -> dict:
+    """Train the run of ``plan`` (its seed and run dir fixed), resuming from its checkpoint if
+    there is one; a resume is recorded in ``meta.json`` with ``command`` (default: as typed)."""
+    cfg, run_dir = plan.config, Path(plan.run_dir)
     world, algo, eps = cfg.env, cfg.algo, cfg.algo.eps
     max_steps = world.max_episode_steps
     seed_everything(cfg.seed)
 
     env = make_env(world.kind, world.gym_id, max_episode_steps=max_steps,
                    progress_margin=world.progress_margin, device=cfg.device)
-    mode = eval_mode(world.kind, world_is_static(world))
+    mode = plan.eval_mode
     eval_env = make_eval_env(world.kind, world.gym_id,
                              n_envs=1 if mode == "single-deterministic" else cfg.eval.episodes,
                              max_episode_steps=max_steps, progress_margin=world.progress_margin,
                              device=cfg.device)
-    agent = build_agent(cfg, env)
+    agent = build_agent(plan, env)
     add_to_meta(run_dir, params=agent.n_params)
     actor, egreedy = agent.actor, agent.egreedy
     buffer = make_replay_buffer(algo.buffer_size, algo.batch_size)
 
     state = LoopState()
     checkpoint_path = run_dir / CHECKPOINT
-    payload = ckpt.load_checked(checkpoint_path, agent.loss_module) if checkpoint_path.is_file() else None
+    payload = (ckpt.load_checked(checkpoint_path, agent.loss_module, trained_on=ckpt.trained_on_of(run_dir, env))
+               if checkpoint_path.is_file() else None)
     if payload is None:
         env.set_seed(cfg.seed)
     elif payload["env_snapshot"] is not None:
         snapshot_wrapper(env).restore_next_reset(payload["env_snapshot"])
+    # a checkpoint taken mid-episode: the collector's first steps replay that episode's actions
+    replay = len(payload["env_snapshot"].get("actions", ())) if payload and payload["env_snapshot"] else 0
     random_frames = cfg.init_random_frames if payload is None else 0
     collector = make_collector(env, agent.policy, init_random_frames=random_frames,
-                               total_frames=random_frames + cfg.max_iterations + 1)
+                               total_frames=random_frames + replay + cfg.max_iterations + 1)
     if payload is not None:
         state = LoopState(**ckpt.restore_checkpoint(payload, optimizer=agent.optimizer, buffer=buffer,
                                                     target_updater=agent.target_updater))
-        truncate_scalars(run_dir / "scalars", state.iteration)
+        truncate_scalars(run_dir / "scalars", state.iteration, payload["scalars"])
         record_resume(run_dir, state.iteration, command)
         print(f"resuming from {checkpoint_path} at iteration {state.iteration}", flush=True)
-    logger = CSVLogger(exp_name=".", log_dir=str(run_dir))
+    logger = ScalarLogger(run_dir, fresh=payload is None)  # no checkpoint: the CSVs start afresh
     remove_empty_dirs(run_dir)
     frames = iter(collector)
+    if replay:  # the stopped episode up to the checkpoint's step; its transitions are in the buffer
+        for _ in range(replay):
+            next(frames)
+        ckpt.set_rng_states(payload["rng"])  # the policy drew numbers for the actions it did not take
     stop = StopRequest()
     bar = tqdm(total=cfg.init_random_frames if payload is None else cfg.max_iterations,
                initial=0 if payload is None else state.iteration, disable=not show_progress(cfg.progress),
@@ -259,7 +254,8 @@ def train(cfg: Config, run_dir: Path, command: str | None = None) -> dict:
                     run_eval(state.iteration)
                 if state.iteration % cfg.log_every == 0 or state.solved or state.iteration == cfg.max_iterations:
                     now = clock.stamp(state)
-                    log_window(logger, state, float(egreedy.eps), seconds=now - window_t0)
+                    log_window(logger, state, float(egreedy.eps), seconds=now - window_t0,
+                               circuit=execution_counts(agent.actor))
                     bar.set_postfix(eps=f"{float(egreedy.eps):.3f}", eval=f"{state.last_eval_reward:.2f}",
                                     refresh=False)
                     state.window_loss, state.window_it0, window_t0 = [], state.iteration, now
@@ -267,12 +263,12 @@ def train(cfg: Config, run_dir: Path, command: str | None = None) -> dict:
                 if lines and (state.iteration % line_every == 0 or state.solved
                               or state.iteration == cfg.max_iterations):
                     progress_line()
-                # Checkpoint only where the env was just reset, so the snapshot describes it fully;
+                # Periodic checkpoints where the env was just reset (nothing to replay on resume);
                 # starting the search checkpoint_every - max_episode_steps after the last one keeps
                 # the gap (and what a killed job loses) at most checkpoint_every iterations. A stop
-                # signal waits for the next episode end for the same reason.
+                # checkpoints at once, mid-episode too: the snapshot holds the episode's actions.
                 due = state.iteration - state.last_checkpoint >= max(1, cfg.checkpoint_every - max_steps)
-                if episode_ended and (due or stop.signum is not None):
+                if (episode_ended and due) or stop.signum is not None:
                     save(state, clock, agent, buffer, env, checkpoint_path)
                     if stop.signum is not None:
                         raise Interrupted(stop.signum, state.iteration)
@@ -283,7 +279,7 @@ def train(cfg: Config, run_dir: Path, command: str | None = None) -> dict:
         collector.shutdown()
         eval_env.close()
     clock.stamp(state)
-    return summary_of(state, cfg, agent.n_params, mode)
+    return summary_of(state, cfg, agent.n_params, mode, circuit=execution_counts(agent.actor))
 
 
 def random_warm_up(frames, buffer, n_frames: int, bar, stop: StopRequest) -> float:
@@ -307,8 +303,9 @@ def dqn_update(agent: Agent, batch) -> float:
     return loss.item()
 
 
-def log_window(logger, state: LoopState, eps: float, seconds: float) -> None:
-    """The train/* and time/* scalars of the log window that ends at ``state.iteration``."""
+def log_window(logger, state: LoopState, eps: float, seconds: float, circuit: dict | None = None) -> None:
+    """The train/* and time/* scalars of the log window that ends at ``state.iteration``, and a
+    PQC's circuit/* counts so far (``models.shots.execution_counts``; none for an NN)."""
     step = state.iteration
     logger.log_scalar("train/loss", float(np.mean(state.window_loss)), step=step)
     logger.log_scalar("train/epsilon", eps, step=step)
@@ -317,11 +314,15 @@ def log_window(logger, state: LoopState, eps: float, seconds: float) -> None:
     logger.log_scalar("time/cpu_s", state.cpu_s, step=step)
     for phase, phase_seconds in state.phase_s.items():
         logger.log_scalar(f"time/{phase}_s", phase_seconds, step=step)
+    for name, count in (circuit or {}).items():
+        logger.log_scalar(f"circuit/{name}", count, step=step)
 
 
-def summary_of(state: LoopState, cfg: Config, n_params: int, mode: str) -> dict:
-    """What ``train`` returns (the run's ``summary.json`` without its labels)."""
+def summary_of(state: LoopState, cfg: Config, n_params: int, mode: str, circuit: dict | None = None) -> dict:
+    """What ``train`` returns (the run's ``summary.json`` without its labels); a PQC's ``circuit``
+    counts (executions and shots by phase, ``models.shots.execution_counts``) when given."""
     world = cfg.env
+    extra = {"circuit": dict(circuit)} if circuit else {}
     return {
         "params": n_params,
         "solved": state.solved,
@@ -338,6 +339,7 @@ def summary_of(state: LoopState, cfg: Config, n_params: int, mode: str) -> dict:
         "episodes": state.episodes,
         "eval_mode": mode,
         "phase_s": dict(state.phase_s),
+        **extra,
     }
 
 
@@ -346,4 +348,5 @@ def save(state: LoopState, clock: Clock, agent: Agent, buffer, env, path: Path) 
     state.last_checkpoint = state.iteration
     ckpt.save_checkpoint(path, loss_module=agent.loss_module, optimizer=agent.optimizer, buffer=buffer,
                          target_updater=agent.target_updater, loop_state=dict(state.__dict__),
-                         env_snapshot=snapshot_wrapper(env).last_reset_snapshot)
+                         env_snapshot=snapshot_wrapper(env).episode_snapshot(),
+                         trained_on=ckpt.trained_on_of(path.parent, env))
