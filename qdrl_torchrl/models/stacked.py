@@ -224,8 +224,12 @@ class StackedReuploadingPQC(nn.Module):
         feats = self._dense_features(x)
         needs_grad = (self.theta.requires_grad, self.input_scale.requires_grad, feats.requires_grad)
         if torch.is_grad_enabled() and any(needs_grad):
+            # the theta-dependent matrices are plain values (the backward never differentiates
+            # them), so the value-keyed cache serves both online forwards of an update
+            with torch.no_grad():
+                mats = self._acting_matrices(t)
             return sim.StackedDenseChain.apply(self.theta, self.input_scale, feats, t, self._plan,
-                                               self.spec.activation, self.workspaces)
+                                               self.spec.activation, self.workspaces, mats)
         start, k = self._acting_matrices(t)
         phi = sim.dense.stacked_dense_angles(self.input_scale, feats, self.spec.activation)[0]
         phases = sim.dense.stacked_dense_phases(phi, t["phase_map"], t["phase_odd"])
@@ -234,9 +238,11 @@ class StackedReuploadingPQC(nn.Module):
         return psi.real.square() + psi.imag.square()
 
     def _acting_matrices(self, t: dict):
-        """Every member's ``theta``-dependent dense matrices for gradient-free calls, cached and
-        keyed on the values of the stacked ``theta`` (see :meth:`ReuploadingPQC._acting_matrices`:
-        a stored copy is compared, so no parameter change can leave it stale)."""
+        """Every member's ``theta``-dependent dense matrices ``(start, k)``, cached and keyed on
+        the values of the stacked ``theta`` (see :meth:`ReuploadingPQC._acting_matrices`: a
+        stored copy is compared, so no parameter change can leave it stale).  Unlike the single
+        module's, the training path uses it too (online forwards of ``s`` and ``s'`` between two
+        optimiser steps build them once)."""
         theta = self.theta
         key = (theta.dtype, theta.device, torch.is_inference_mode_enabled())
         cache = self._cache

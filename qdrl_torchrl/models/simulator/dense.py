@@ -423,7 +423,9 @@ class StackedDenseChain(torch.autograd.Function):
 
     Inputs: ``theta (K, rows, Q, m)``, ``input_scale (K, L, Q, n_enc)``, ``feats (L or 1, n_enc,
     K, B, Q)`` (the feature each encoding rotation of each member reads), the plan's tensors
-    (:meth:`DensePlan.cast`), the :class:`DensePlan`, the activation and a :class:`BufferPool`.
+    (:meth:`DensePlan.cast`), the :class:`DensePlan`, the activation, a :class:`BufferPool` and
+    optionally ``mats``, the ``(start, k)`` of :func:`stacked_dense_fixed_matrices` for this
+    ``theta`` (a caller's cache: two forwards of one update share them; None: computed here).
 
     The chain and its backward are :class:`DenseChain`'s, step for step, with every ``n x n``
     matmul a batched matmul over the members (states ``(K, B, n)``); the gradient reductions
@@ -432,9 +434,11 @@ class StackedDenseChain(torch.autograd.Function):
     """
 
     @staticmethod
-    def forward(ctx, theta, input_scale, feats, t, plan, activation, pool: BufferPool):  # noqa: D102
-        start, k = stacked_dense_fixed_matrices(theta, t["monomials"], t["left"], t["ent"], t["post"],
+    def forward(ctx, theta, input_scale, feats, t, plan, activation, pool: BufferPool, mats=None):  # noqa: D102
+        if mats is None:
+            mats = stacked_dense_fixed_matrices(theta, t["monomials"], t["left"], t["ent"], t["post"],
                                                 plan.variational_axes, plan.initial_block)
+        start, k = mats
         phi, slope = stacked_dense_angles(input_scale, feats, activation, any(ctx.needs_input_grad[1:3]))
         n_layers, n_enc, n_members, batch, n_qubits = phi.shape
         n_steps, n = n_layers * n_enc, 2**n_qubits
@@ -492,8 +496,10 @@ class StackedDenseChain(torch.autograd.Function):
             g_theta = block_angle_gradients(theta, plan.variational_axes, hs)
         if ctx.needs_input_grad[1] or ctx.needs_input_grad[2]:
             w = torch.mul(h_all[:-1], states[:-1], out=phases)
-            g_phi = torch.view_as_real(w).view(-1, 2 * n) @ t["phase_grad_map"]  # (steps K B, Q)
-            g_x = g_phi.view(n_layers, n_enc, n_members, batch, -1)
+            # as map^T w^T, (Q, steps K B): with Q (3-5) output columns the plain product is
+            # 3x slower; the angles' layout is a permuted view of it
+            g_phi = t["phase_grad_map"].t() @ torch.view_as_real(w).view(-1, 2 * n).t()
+            g_x = g_phi.view(-1, n_layers, n_enc, n_members, batch).permute(1, 2, 3, 4, 0)
             if ctx.slope is not None:
                 g_x.mul_(ctx.slope)
             if ctx.needs_input_grad[1]:
@@ -504,4 +510,4 @@ class StackedDenseChain(torch.autograd.Function):
                     g_feats = g_feats.sum(0, keepdim=True)
         for entry in pooled:
             pool.give_steps(entry)
-        return g_theta, g_scale, g_feats, None, None, None, None
+        return g_theta, g_scale, g_feats, None, None, None, None, None
