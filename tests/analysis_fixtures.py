@@ -18,8 +18,7 @@ world  config       params   steps to solve, seeds 0..3
 
 Plus: ``3x3-nn-16x8-seed4`` incomplete (scalars, no summary), ``3x3-nn-16x8-seed5`` broken
 (summary.json does not parse), Hydra ``.hydra/`` folders inside runs and a ``.submitit/`` folder
-with a ``config.yaml`` (both must be ignored), a ``multirun.yaml`` in the root, a resumed CSV with
-a duplicated step (3x3 nn seed 3, step 2000: first 99.0, then 0.0), and the dynamic world
+with a ``config.yaml`` (both must be ignored), a ``multirun.yaml`` in the root, and the dynamic world
 (nn (256;128) seeds 0-2 and pqc1 L=24 seeds 0-1, rewards/goals in :data:`DYNAMIC`).
 """
 from __future__ import annotations
@@ -79,7 +78,8 @@ def write_run(root: Path, env: str, arch: str, size: str, seed: int, rewards, *,
 
     ``rewards[k]`` is the mean eval reward at iteration ``k * eval_every``. A static run stops
     at its first evaluation above ``threshold``; its ``iterations`` is the last eval step.
-    ``duplicate=(step, value)`` writes a stale line for ``step`` before the real one (a resume).
+    ``duplicate=(step, value)`` writes a stale line for ``step`` before the real one (what a restart
+    that appended to the CSVs used to leave: the loader refuses it).
     """
     name = f"{env}-{arch}-{size}-seed{seed}"
     d = root / subdir / name if subdir else root / name
@@ -148,8 +148,7 @@ def make_fixture_sweep(root: str | Path, dynamic: bool = True, static: bool = Tr
             for seed, rewards in enumerate(curves):
                 write_run(root, env, arch, size, seed, rewards, layers=layers, units=units,
                           params=params, eval_every=1000, max_iterations=4000,
-                          threshold=THRESHOLD[env], subdir=f"static/{env}",
-                          duplicate=(2000, 99.0) if (env, arch, seed) == ("3x3", "nn", 3) else None)
+                          threshold=THRESHOLD[env], subdir=f"static/{env}")
         common = dict(units=[16, 8], params=227, eval_every=1000, max_iterations=4000, threshold=10.5,
                       subdir="static/3x3")
         write_run(root, "3x3", "nn", "16x8", 4, [-2, -1], summary=False, **common)

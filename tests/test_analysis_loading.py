@@ -27,13 +27,12 @@ def sweep(tmp_path_factory):
     return make_fixture_sweep(tmp_path_factory.mktemp("sweep"))
 
 
-def test_read_scalar_csv_headerless_dedup_and_exponents(tmp_path):
+def test_read_scalar_csv_headerless_exponents_and_cut_short_line(tmp_path):
     p = tmp_path / "x.csv"
-    p.write_text("0,1\n100,2\n200,1e-05\n100,3.5\n300,10.5\n300,")  # resumed + cut-off last line
+    p.write_text("0,1\n100,2\n200,1e-05\n300,10.5\n300,")  # a cut-off last line
     with pytest.warns(UserWarning, match="cut-short"):
         s = read_scalar_csv(p)
     assert list(s.index) == [0, 100, 200, 300]
-    assert s[100] == 3.5  # last occurrence kept
     assert s[200] == pytest.approx(1e-05)
     assert s[300] == 10.5  # the truncated duplicate line is dropped, not kept as NaN
     empty = tmp_path / "e.csv"
@@ -91,11 +90,29 @@ def test_run_rows(sweep):
     assert list(runs["env"].unique()) == ["3x3", "4x4", "dynamic"]
 
 
-def test_eval_rows_keep_last_duplicate(sweep):
+def test_a_step_logged_twice_is_refused_with_one_line(tmp_path):
+    """A restart that appended to the CSVs (``0,100,200,0,100``): refused, never read as a run."""
+    from qdrl_torchrl.rundir import ScalarsError, read_scalars
+
+    p = tmp_path / "reward_mean.csv"
+    p.write_text("0,-1.0\n100,2.0\n200,3.0\n0,-1.0\n100,2.5\n")
+    with pytest.raises(ScalarsError) as caught:
+        read_scalars(p)
+    assert "\n" not in str(caught.value)
+    assert str(caught.value).startswith(f"{p}: step 0 appears 2 times (entries 1, 4); a run logs each step once")
+    write_run(tmp_path / "sweep", "3x3", "nn", "16x8", 3, [-2, -1, 0, 1, 2], units=[16, 8], params=227,
+                  eval_every=1000, max_iterations=4000, threshold=10.5, duplicate=(2000, 99.0))
+    data = load_sweep(tmp_path / "sweep")
+    assert data.runs.empty
+    [row] = data.skipped.itertuples()
+    assert row.status == "broken" and row.reason.startswith("scalars/eval/reward_mean.csv: step 2000 appears 2 times")
+
+
+def test_eval_rows(sweep):
     ev = load_sweep(sweep).evals
     e = ev[ev["run_id"].str.endswith("3x3-nn-16x8-seed3")].set_index("step")
     assert list(e.index) == [0, 1000, 2000, 3000, 4000]
-    assert e.loc[2000, "reward_mean"] == 0.0  # the stale 99.0 before it is dropped
+    assert e.loc[2000, "reward_mean"] == 0.0
     assert e.loc[4000, "wall_s"] == pytest.approx(80.0)
     d = ev[ev["run_id"].str.endswith("dynamic-pqc1-L24-seed1")].set_index("step")
     assert list(d["goals"]) == [0, 1, 2, 4, 6]
@@ -127,7 +144,7 @@ def test_run_with_only_config_is_broken(tmp_path):
     data = load_sweep(tmp_path)
     assert data.runs.empty and data.n_skipped == 2
     reasons = " ".join(data.skipped["reason"])
-    assert "never started" in reasons and "config.yaml does not parse" in reasons
+    assert "never started" in reasons and "config.yaml is not valid YAML" in reasons
 
 
 def test_read_run_scalars_names(sweep):

@@ -103,7 +103,7 @@ def test_cli_empty_broken_and_missing_roots(tmp_path, capsys):
     write_run(broken, "3x3", "nn", "16x8", 1, [-2, 11], summary="broken", **common)
     assert main(["report", str(broken), "--out", str(tmp_path / "o2")]) == 1
     err = capsys.readouterr().err
-    assert "2 skipped: 1 incomplete, 1 broken" in err and "summary.json does not parse" in err
+    assert "2 skipped: 1 incomplete, 1 broken" in err and "summary.json is not valid JSON" in err
 
     assert main(["report", str(tmp_path / "missing"), "--out", str(tmp_path / "o3")]) == 1
     assert "is not a directory" in capsys.readouterr().err

@@ -121,3 +121,62 @@ def test_allowed_values_come_from_the_registries():
     assert STATIC_ENVS == [w for w in WORLDS if w != "dynamic"]
     assert sorted(["cartpole", "dynamic", "frozenlake", "3x3"], key=env_rank) == [
         "3x3", "dynamic", "cartpole", "frozenlake"]
+
+
+# ----------------------------------------------------------------------------- a summary checked against its run
+
+
+@pytest.mark.parametrize("changes, reason", [
+    ({"steps_to_solve": -5}, "summary.json: steps_to_solve = -5; expected an iteration >= 0"),
+    ({"steps_to_solve": 1000}, "summary.json: steps_to_solve = 1000, but the first evaluation above the threshold "
+                               "10.5 is at iteration 2000"),
+    ({"solved": False, "steps_to_solve": 4000}, "summary.json says not solved, but the evaluation at iteration 2000 "
+                                                "is above the threshold 10.5"),
+    ({"seed": 7}, "seeds differ: 7 in summary.json, 1 in config.yaml, 1 in meta.json, 1 in the directory name"),
+])
+def test_a_summary_that_contradicts_its_csvs_or_config_is_skipped_and_listed(tmp_path, changes, reason):
+    runs = _sweep(tmp_path)
+    _edit(runs[1] / "summary.json", **changes)
+    data = load_sweep(tmp_path)
+    assert sorted(data.runs["seed"]) == [0, 2]
+    (row,) = data.skipped.itertuples()
+    assert (row.run_id, row.status) == (runs[1].name, "inconsistent")
+    assert row.reason.startswith(reason)
+    assert "2 runs loaded" in data.describe() and "1 skipped: 1 inconsistent" in data.describe()
+    assert f"skipped {runs[1].name}: inconsistent: {reason}" in data.describe(details=True)
+
+
+def test_a_seed_that_is_not_the_directory_names_is_inconsistent(tmp_path):
+    runs = _sweep(tmp_path)
+    renamed = runs[2].rename(tmp_path / "3x3-nn-16x8-seed9")
+    (row,) = load_sweep(tmp_path).skipped.itertuples()
+    assert row.run_id == renamed.name and row.status == "inconsistent"
+    assert row.reason == "seeds differ: 2 in summary.json, 2 in config.yaml, 2 in meta.json, 9 in the directory name"
+
+
+def test_copies_of_one_run_count_once(tmp_path):
+    import shutil
+
+    runs = _sweep(tmp_path / "a")
+    shutil.copytree(runs[0], tmp_path / "b" / runs[0].name)  # the same run under another folder
+    edited = shutil.copytree(runs[1], tmp_path / "b" / "elsewhere" / runs[1].name)
+    cfg = edited / "config.yaml"  # a copy whose config.yaml was edited: its CSVs still say who it is
+    cfg.write_text(cfg.read_text().replace("eval_episodes: 10", "eval_episodes: 11"))
+    data = load_sweep(tmp_path)
+    assert sorted(data.runs["seed"]) == [0, 1, 2]
+    skipped = {r.run_id: r for r in data.skipped.itertuples()}
+    assert set(skipped) == {f"b/{runs[0].name}", f"b/elsewhere/{runs[1].name}"}
+    assert {r.status for r in skipped.values()} == {"duplicate"}
+    assert skipped[f"b/{runs[0].name}"].reason.startswith(f"a copy of a/{runs[0].name} (same config and seed")
+    assert "2 skipped: 2 duplicate" in data.describe()
+
+
+def test_report_into_a_read_only_directory_is_one_line(tmp_path, capsys):
+    from qdrl_torchrl.analysis.__main__ import main
+
+    _sweep(tmp_path / "sweep")
+    out = Path("/proc/self/report")  # read-only for every user, root included
+    assert main(["report", str(tmp_path / "sweep"), "--out", str(out)]) == 1
+    [line] = capsys.readouterr().err.strip().splitlines()
+    assert line.startswith(f"error: --out {out} cannot be written (") and line.endswith(
+        "; expected a directory you can write to")

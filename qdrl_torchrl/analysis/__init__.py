@@ -12,7 +12,8 @@ from .loading import (
     RUN_COLUMNS,
     SweepData,
     find_run_dirs,
-    load_run,
+    check_summary,
+    load_run_record,
     load_sweep,
     notebook_sweep_root,
     parse_run_name,
@@ -44,7 +45,7 @@ from .tables import (
 )
 
 __all__ = [
-    "EVAL_COLUMNS", "RUN_COLUMNS", "SweepData", "find_run_dirs", "load_run", "load_sweep",
+    "EVAL_COLUMNS", "RUN_COLUMNS", "SweepData", "check_summary", "find_run_dirs", "load_run_record", "load_sweep",
     "notebook_sweep_root", "parse_run_name", "read_scalar_csv", "read_run_scalars", "size_label",
     "best_configurations", "carry_forward", "compare_steps", "curve_band", "dynamic_statistics", "mean_ci",
     "scaling_statistics", "step_statistics", "t_quantile", "wallclock_statistics",

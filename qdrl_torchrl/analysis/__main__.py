@@ -47,13 +47,20 @@ def main(argv: list[str] | None = None) -> int:
     try:
         if args.command == "summary":
             data = load_sweep(args.sweep_root)
-            print(data.describe())
-            for r in data.skipped.itertuples():
-                print(f"  skipped {r.run_id}: {r.status}: {r.reason}")
+            print(data.describe(details=True))
             return 0 if len(data.runs) else 1
         rep = build_report(args.sweep_root, args.out, include_incomplete=args.include_incomplete)
-    except (EmptySweepError, FileNotFoundError) as e:
+    except EmptySweepError as e:
         print(f"error: {e}", file=sys.stderr)
+        return 1
+    except OSError as e:
+        if e.errno is None:  # load_sweep's "sweep root ... is not a directory"
+            print(f"error: {e}", file=sys.stderr)
+            return 1
+        # a read-only or full --out: one line, no traceback
+        where = f"{e.filename}: " if e.filename else ""
+        print(f"error: --out {args.out} cannot be written ({where}{e.strerror or e}); expected a directory you "
+              "can write to", file=sys.stderr)
         return 1
     print(rep.describe())
     for r in rep.data.skipped.itertuples():

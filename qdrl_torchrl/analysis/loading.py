@@ -11,11 +11,16 @@ search does not descend into a run directory once found.
 * ``evals``: one row per (run, evaluation step) (columns in :data:`EVAL_COLUMNS`),
 * ``skipped``: one row per run directory left out, with the reason.
 
-A run is *complete* when it has a parseable ``summary.json``; a run with scalars but no summary is
-*incomplete* (still running, crashed or killed); one whose JSON/YAML files do not parse, or hold
-a field of the wrong type, is *broken*. By default only complete runs are kept (the statistics need ``summary.json``);
-``include_incomplete=True`` keeps incomplete runs too (their step statistics are NaN, their eval
-curves are kept), with a ``status`` column telling them apart.
+Every file is read through :mod:`qdrl_torchrl.rundir` (typed ``Meta``, ``Summary`` and
+``RunConfig``, the one CSV reader, old layouts migrated there). A run is *complete* when it has a
+``summary.json``; a run with scalars but no summary is *incomplete* (still running, crashed or
+killed); one whose files do not read (JSON/YAML that does not parse, a field of the wrong type, a
+CSV with a step logged twice) is *broken*; a complete run whose summary contradicts its CSVs,
+config or name (:func:`check_summary`) is *inconsistent*; a copy of a run already loaded (same
+config and seed, or identical CSVs) is a *duplicate*: a run counts once. By default only complete
+runs are kept (the statistics need ``summary.json``); ``include_incomplete=True`` keeps incomplete
+runs too (their step statistics are NaN, their eval curves are kept), with a ``status`` column
+telling them apart. Every run left out is in ``skipped`` with its status and reason.
 
 Example::
 
@@ -25,7 +30,7 @@ Example::
 """
 from __future__ import annotations
 
-import json
+import hashlib
 import math
 import os
 import re
@@ -35,12 +40,11 @@ from typing import Any
 
 import numpy as np
 import pandas as pd
-import yaml
 
 from qdrl_torchrl.envs.worlds import WORLDS
 from qdrl_torchrl.models.circuits import circuit_names
 from qdrl_torchrl.resources import CONF_DIR
-from qdrl_torchrl.training.scalars import read_scalars
+from qdrl_torchrl.rundir import RUN_MARKERS, Meta, RunConfig, RunDir, RunRecord, Summary, read_scalars
 
 __all__ = [
     "notebook_sweep_root",
@@ -52,11 +56,10 @@ __all__ = [
     "size_label",
     "read_scalar_csv",
     "read_run_scalars",
-    "load_run",
+    "load_run_record",
     "load_sweep",
+    "check_summary",
 ]
-
-RUN_MARKERS = ("meta.json", "summary.json", "config.yaml")
 
 
 def arch_label(arch: str) -> str:
@@ -118,15 +121,6 @@ EVAL_COLUMNS = [
     "wall_s",  # time/wall_s at that iteration, linearly interpolated (NaN outside its logged range)
 ]
 
-_EVAL_SCALARS = {
-    "reward_mean": "eval/reward_mean",
-    "reward_std": "eval/reward_std",
-    "goals": "eval/goals",
-    "episode_length_mean": "eval/episode_length_mean",
-}
-
-_YAML_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
-
 _RUN_NAME = re.compile(r"^(?P<env>[^-]+)-(?P<arch>[A-Za-z0-9_]+)-(?P<size>.+)-seed(?P<seed>-?\d+)$")
 
 
@@ -145,8 +139,9 @@ class SweepData:
     def n_skipped(self) -> int:
         return len(self.skipped)
 
-    def describe(self) -> str:
-        """One line: how many runs were loaded and how many skipped, by reason."""
+    def describe(self, details: bool = False) -> str:
+        """One line: how many runs were loaded and how many skipped, by status; with ``details``,
+        then one line per skipped run directory with its reason."""
         msg = f"{len(self.runs)} runs loaded from {self.root}"
         if self.n_skipped:
             counts = self.skipped["status"].value_counts()
@@ -157,6 +152,8 @@ class SweepData:
         mixed = int((self.runs["git_commits"].map(len) > 1).sum()) if "git_commits" in self.runs else 0
         if mixed:  # not wrong (code may change without changing results), but worth knowing
             msg += f"; {mixed} resumed on another commit than they started on (column git_commits)"
+        if details:
+            msg += "".join(f"\n  skipped {r.run_id}: {r.status}: {r.reason}" for r in self.skipped.itertuples())
         return msg
 
 
@@ -249,115 +246,26 @@ def _isnan(x: Any) -> bool:
 
 
 def read_scalar_csv(path: str | Path) -> pd.Series:
-    """One TorchRL CSVLogger file as a float Series by step (:func:`~qdrl_torchrl.training.scalars.read_scalars`).
-
-    Duplicate steps (a resumed run) keep their last occurrence; the result is sorted by step.
-    A cut-short last line or a malformed line is dropped with a warning.
-    """
+    """One scalar CSV as a float Series by step (:func:`qdrl_torchrl.rundir.read_scalars`, the one
+    reader): a cut-short last line or a malformed line is dropped with a warning; a step logged
+    twice raises :class:`~qdrl_torchrl.rundir.ScalarsError` (a ``ValueError``)."""
     path = Path(path)
     df = read_scalars(path)
     s = pd.Series(df["value"].to_numpy(), index=pd.Index(df["step"].to_numpy(), name="step"), name=path.stem)
-    if s.index.is_monotonic_increasing and s.index.is_unique:  # the usual case: nothing to sort out
-        return s
-    return s[~s.index.duplicated(keep="last")].sort_index()
+    return s if s.index.is_monotonic_increasing else s.sort_index()
 
 
 def read_run_scalars(run_dir: str | Path) -> dict[str, pd.Series]:
     """All scalars of a run: ``{"eval/reward_mean": Series, ...}`` (names relative to ``scalars/``)."""
-    base = Path(run_dir) / "scalars"
-    out: dict[str, pd.Series] = {}
-    if not base.is_dir():
-        return out
-    for p in sorted(base.rglob("*.csv")):
-        name = p.relative_to(base).with_suffix("").as_posix()
-        out[name] = read_scalar_csv(p)
-    return out
+    rd = RunDir(run_dir)
+    return {name: rd.read_scalar(name) for name in rd.scalar_names()}
 
 
 # ----------------------------------------------------------------------------- one run
 
 
-class _Broken(Exception):
-    pass
-
-
-def _read_json(path: Path) -> dict | None:
-    if not path.is_file():
-        return None
-    try:
-        d = json.loads(path.read_text())
-    except (OSError, ValueError) as e:
-        raise _Broken(f"{path.name} does not parse: {e}") from e
-    if not isinstance(d, dict):
-        raise _Broken(f"{path.name}: expected a JSON object; got {type(d).__name__}")
-    return d
-
-
-def _read_yaml(path: Path) -> dict | None:
-    if not path.is_file():
-        return None
-    try:
-        d = yaml.load(path.read_text(), Loader=_YAML_LOADER)
-    except (OSError, yaml.YAMLError) as e:
-        raise _Broken(f"{path.name} does not parse: {e}") from e
-    if d is None:
-        return {}
-    if not isinstance(d, dict):
-        raise _Broken(f"{path.name}: expected a mapping; got {type(d).__name__}")
-    return d
-
-
-def _is_number(x: Any) -> bool:
-    return isinstance(x, (int, float)) and not isinstance(x, bool)
-
-
-def _is_int(x: Any) -> bool:
-    return isinstance(x, int) and not isinstance(x, bool)
-
-
-_TYPES = {  # name -> (test, what is expected); None is always allowed (the field is optional)
-    "str": (lambda x: isinstance(x, str), "a string"),
-    "int": (_is_int, "an integer"),
-    "number": (_is_number, "a number"),
-    "bool": (lambda x: isinstance(x, bool), "true or false"),
-    "units": (lambda x: isinstance(x, list) and bool(x) and all(_is_int(u) for u in x), "a list of integers"),
-    "dict": (lambda x: isinstance(x, dict), "a mapping"),
-    "dicts": (lambda x: isinstance(x, list) and all(isinstance(d, dict) for d in x), "a list of mappings"),
-}
-# The fields the loader reads, with the type each must have when present.
-_SUMMARY_TYPES = {
-    "arch": "str", "env": "str", "size": "str", "layers": "int", "units": "units", "seed": "int",
-    "params": "int", "solved": "bool", "steps_to_solve": "number", "best_eval_reward": "number",
-    "best_eval_iteration": "number", "best_eval_goals": "number", "final_eval_reward": "number",
-    "iterations": "number", "max_iterations": "int", "wall_time_s": "number", "cpu_time_s": "number",
-    "phase_s": "dict",
-    "eval_mode": "str",
-}
-_CONFIG_TYPES = {
-    "arch.name": "str", "env.name": "str", "layers": "int", "units": "units", "seed": "int",
-    "max_iterations": "int", "env.max_iterations": "int", "env.solved_threshold": "number",
-    "env.eval_every": "int", "env.eval_episodes": "int", "eval.every": "int", "eval.episodes": "int",
-}
-_META_TYPES = {"seed": "int", "params": "int", "versions": "dict", "eval_mode": "str", "started": "str",
-               "code": "dict", "resumes": "dicts"}
-
-
-def _check_types(d: dict | None, types: dict[str, str], filename: str) -> None:
-    """Raise :class:`_Broken` naming the first field of ``d`` whose value has the wrong type."""
-    for key, kind in types.items():
-        value = _get(d, key)
-        test, expected = _TYPES[kind]
-        if value is not None and not test(value):
-            raise _Broken(f"{filename}: {key} = {value!r}; expected {expected}")
-
-
-def _get(d: dict | None, dotted: str, default: Any = None) -> Any:
-    cur: Any = d
-    for k in dotted.split("."):
-        if not isinstance(cur, dict) or k not in cur:
-            return default
-        cur = cur[k]
-    return cur
+class Inconsistent(ValueError):
+    """A complete run whose summary.json contradicts its CSVs, its config.yaml or its name."""
 
 
 def _first(*vals: Any) -> Any:
@@ -381,65 +289,106 @@ def _last(s: pd.Series | None) -> tuple[float, float]:
     return float(s.index[-1]), float(s.iloc[-1])
 
 
-def load_run(run_dir: str | Path, root: str | Path | None = None) -> tuple[dict, pd.DataFrame]:
+def check_summary(record: RunRecord, threshold: float | None, max_iterations: Any) -> None:
+    """Raise :class:`Inconsistent` (the reason) unless the summary agrees with the rest of the run.
+
+    * the seed: the summary's, the config's, meta.json's and the directory name's are one seed;
+    * with a solve threshold: ``steps_to_solve`` is an iteration >= 0; a solved run's is the
+      first evaluation whose ``eval/reward_mean`` is above the threshold, an unsolved run's is
+      ``max_iterations`` and no evaluation is above it (``solved`` consistent with the CSV).
+    """
+    s = record.summary
+    name_seed = parse_run_name(record.path.name).get("seed")
+    seeds = {"summary.json": s.seed, "config.yaml": record.config.seed if record.config else None,
+             "meta.json": record.meta.seed if record.meta else None, "the directory name": name_seed}
+    given = {k: v for k, v in seeds.items() if v is not None}
+    if len(set(given.values())) > 1:
+        raise Inconsistent("seeds differ: " + ", ".join(f"{v} in {k}" for k, v in given.items()))
+    steps = s.steps_to_solve
+    if steps is not None and (steps < 0 or steps != int(steps)):
+        raise Inconsistent(f"summary.json: steps_to_solve = {steps!r}; expected an iteration >= 0")
+    if threshold is None or s.solved is None:
+        return
+    rewards = record.scalars.get("eval/reward_mean")
+    if rewards is None or rewards.empty:
+        raise Inconsistent(f"summary.json says solved={s.solved} but scalars/eval/reward_mean.csv is missing or "
+                           "empty")
+    above = rewards.index[rewards.to_numpy() > threshold]
+    first = int(above[0]) if len(above) else None
+    if s.solved and first is None:
+        raise Inconsistent(f"summary.json says solved at {steps} but no evaluation in scalars/eval/reward_mean.csv "
+                           f"is above the threshold {threshold:g}")
+    if s.solved and steps != first:
+        raise Inconsistent(f"summary.json: steps_to_solve = {steps!r}, but the first evaluation above the threshold "
+                           f"{threshold:g} is at iteration {first} (scalars/eval/reward_mean.csv)")
+    if not s.solved and first is not None:
+        raise Inconsistent(f"summary.json says not solved, but the evaluation at iteration {first} is above the "
+                           f"threshold {threshold:g} (scalars/eval/reward_mean.csv)")
+    if not s.solved and steps is not None and max_iterations is not None and steps != max_iterations:
+        raise Inconsistent(f"summary.json: steps_to_solve = {steps!r} for a run that did not solve; expected "
+                           f"max_iterations ({max_iterations})")
+
+
+EVAL_SCALARS = {col: col for col in ("reward_mean", "reward_std", "goals", "episode_length_mean")}
+_READ = (*(f"eval/{n}" for n in EVAL_SCALARS), "time/wall_s", "time/env_s", "time/learn_s", "time/eval_s",
+         "time/cpu_s")
+
+
+def load_run_record(run_dir: str | Path, root: str | Path | None = None) -> tuple[dict, pd.DataFrame]:
     """Read one run directory: (run row as a dict with :data:`RUN_COLUMNS`, evals DataFrame).
 
-    Raises ``ValueError`` with the reason when the directory is broken (an unparseable
-    ``summary.json``/``meta.json``/``config.yaml``, or a field in them of the wrong type, such as
-    ``"units": 5`` or ``"solved": "yes"``) or holds nothing usable.
+    Raises ``ValueError`` with the reason when the directory is broken (a ``summary.json``,
+    ``meta.json`` or ``config.yaml`` that does not parse, a field of the wrong type such as
+    ``"units": 5`` or ``"solved": "yes"``, a CSV with a step logged twice), holds nothing usable,
+    or (:class:`Inconsistent`) when its summary contradicts its CSVs, config or name
+    (:func:`check_summary`).
     """
     run_dir = Path(run_dir)
     root = Path(root) if root is not None else run_dir.parent
-    try:
-        summary = _read_json(run_dir / "summary.json")
-        meta = _read_json(run_dir / "meta.json")
-        cfg = _read_yaml(run_dir / "config.yaml")
-        _check_types(summary, _SUMMARY_TYPES, "summary.json")
-        _check_types(meta, _META_TYPES, "meta.json")
-        _check_types(cfg, _CONFIG_TYPES, "config.yaml")
-    except _Broken as e:
-        raise ValueError(str(e)) from None
-    sc_dir = run_dir / "scalars"
-    scalars = {n: read_scalar_csv(sc_dir / f"{n}.csv") for n in (*_EVAL_SCALARS.values(), "time/wall_s")
-               if (sc_dir / f"{n}.csv").is_file()}
-    if summary is None and not scalars:
+    record = RunDir(run_dir).load(_READ)
+    summary, meta, cfg, scalars = record.summary, record.meta, record.config, record.scalars
+    if summary is None and not any(n.startswith("eval/") or n == "time/wall_s" for n in scalars):
         raise ValueError("no summary.json and no scalars (run never started logging)")
 
     name = run_dir.name
     parsed = parse_run_name(name)
-    s = summary or {}
-    arch = _first(s.get("arch"), _get(cfg, "arch.name"), parsed.get("arch"))
-    env = _first(s.get("env"), _get(cfg, "env.name"), parsed.get("env"))
-    layers = _first(s.get("layers"), _get(cfg, "layers"))
-    units = _first(s.get("units"), _get(cfg, "units"))
-    size = _first(s.get("size"), parsed.get("size"))
-    seed = _first(s.get("seed"), _get(meta, "seed"), _get(cfg, "seed"), parsed.get("seed"))
-    max_it = _first(s.get("max_iterations"), _get(cfg, "max_iterations"), _get(cfg, "env.max_iterations"))
-    threshold = _get(cfg, "env.solved_threshold")
+    s = summary or Summary()
+    c = cfg or RunConfig(raw={})
+    m = meta or Meta()
+    arch = _first(s.arch, c.arch, parsed.get("arch"))
+    env = _first(s.env, c.env, parsed.get("env"))
+    layers = _first(s.layers, c.layers)
+    units = _first(s.units, c.units)
+    size = _first(s.size, parsed.get("size"))
+    seed = _first(s.seed, m.seed, c.seed, parsed.get("seed"))
+    max_it = _first(s.max_iterations, c.max_iterations)
+    threshold = c.solved_threshold
     complete = summary is not None
+    if complete:
+        check_summary(record, threshold if threshold is not None or env not in STATIC_ENVS else None, max_it)
     status = "complete" if complete else "incomplete"
 
     wall = scalars.get("time/wall_s")
     last_step, last_wall = _last(wall)
-    iterations = _num(s.get("iterations")) if complete else last_step
-    wall_time = _num(s.get("wall_time_s")) if complete else last_wall
+    iterations = _num(s.iterations) if complete else last_step
+    wall_time = _num(s.wall_time_s) if complete else last_wall
     if math.isnan(iterations):
         iterations = _last(scalars.get("eval/reward_mean"))[0]
 
     def per_1k(total: float) -> float:
         return total / iterations * 1000.0 if iterations and iterations > 0 and not math.isnan(total) else math.nan
 
-    env_s, learn_s, eval_s = (_last_value(sc_dir / f"time/{n}_s.csv") for n in ("env", "learn", "eval"))
-    cpu_time = _num(s.get("cpu_time_s")) if complete else math.nan
+    env_s, learn_s, eval_s = (_last(scalars.get(f"time/{n}_s"))[1] for n in ("env", "learn", "eval"))
+    cpu_time = _num(s.cpu_time_s) if complete else math.nan
     if math.isnan(cpu_time):  # an incomplete run, or a complete one from before time/cpu_s
-        cpu_time = _last_value(sc_dir / "time/cpu_s.csv")
-    phase = s.get("phase_s") if isinstance(s.get("phase_s"), dict) else {}
+        cpu_time = _last(scalars.get("time/cpu_s"))[1]
+    phase = s.phase_s or {}
     if phase:  # the summary's final per-phase seconds, when it has them, beat the last logged ones
         env_s, learn_s, eval_s = (_num(phase.get(n, v)) for n, v in
                                   (("env", env_s), ("learn", learn_s), ("eval", eval_s)))
 
-    solved = s.get("solved") if complete else None
-    steps_to_solve = _num(s.get("steps_to_solve")) if complete else math.nan
+    solved = s.solved if complete else None
+    steps_to_solve = _num(s.steps_to_solve) if complete else math.nan
     # The paper's "training steps": the solving iteration, max_iterations for a run that never
     # solved. NaN for worlds without a threshold (dynamic) and for incomplete runs.
     has_threshold = threshold is not None or env in STATIC_ENVS
@@ -448,7 +397,7 @@ def load_run(run_dir: str | Path, root: str | Path | None = None) -> tuple[dict,
         steps = _num(max_it)
 
     evals = _evals_frame(scalars, wall)
-    versions = _get(meta, "versions", {}) or {}
+    versions = m.versions or {}
     row = {
         "run_id": run_dir.relative_to(root).as_posix() if run_dir != root else run_dir.name,
         "run_dir": str(run_dir.resolve()),
@@ -461,15 +410,15 @@ def load_run(run_dir: str | Path, root: str | Path | None = None) -> tuple[dict,
         "size_label": size_label(arch, layers, units, size),
         "layers": _num(layers),
         "units": tuple(int(u) for u in units) if units is not None else None,
-        "params": _num(_first(s.get("params"), _get(meta, "params"))),  # meta: runs still going
+        "params": _num(_first(s.params, m.params)),  # meta: runs still going
         "seed": seed if seed is None else int(seed),
         "solved": solved,
         "steps_to_solve": steps_to_solve,
         "steps": steps,
-        "best_eval_reward": _num(s.get("best_eval_reward")),
-        "best_eval_iteration": _num(s.get("best_eval_iteration")),
-        "best_eval_goals": _num(s.get("best_eval_goals")),
-        "final_eval_reward": _num(s.get("final_eval_reward")),
+        "best_eval_reward": _num(s.best_eval_reward),
+        "best_eval_iteration": _num(s.best_eval_iteration),
+        "best_eval_goals": _num(s.best_eval_goals),
+        "final_eval_reward": _num(s.final_eval_reward),
         "iterations": iterations,
         "max_iterations": _num(max_it),
         "wall_time_s": wall_time,
@@ -478,40 +427,24 @@ def load_run(run_dir: str | Path, root: str | Path | None = None) -> tuple[dict,
         "train_s_per_1k": per_1k(env_s + learn_s),
         "eval_s_per_1k": per_1k(eval_s),
         "solved_threshold": _num(threshold),
-        "eval_every": _num(_first(_get(cfg, "eval.every"), _get(cfg, "env.eval_every"))),
-        "eval_episodes": _num(_first(_get(cfg, "eval.episodes"), _get(cfg, "env.eval_episodes"))),
-        "eval_mode": _first(_get(meta, "eval_mode"), s.get("eval_mode")),
+        "eval_every": _num(c.eval_every),
+        "eval_episodes": _num(c.eval_episodes),
+        "eval_mode": _first(m.eval_mode, s.eval_mode),
         "n_evals": len(evals),
         "python_version": versions.get("python"),
         "torch_version": versions.get("torch"),
         "torchrl_version": versions.get("torchrl"),
-        "started": _get(meta, "started"),
-        "git_commit": _get(meta, "code.git_commit"),
-        "git_commits": _commits_run(meta),
+        "started": m.started,
+        "git_commit": (m.code or {}).get("git_commit"),
+        "git_commits": m.commits(),
     }
-    for c in reversed(["run_id", "env", "arch", "arch_label", "size_label", "params", "seed", "status"]):
-        evals.insert(0, c, row[c])
+    for col in reversed(["run_id", "env", "arch", "arch_label", "size_label", "params", "seed", "status"]):
+        evals.insert(0, col, row[col])
     return row, evals[EVAL_COLUMNS]
 
 
-def _commits_run(meta: dict | None) -> tuple:
-    """The distinct git commits a run ran on, in order: its start's, then each resume's."""
-    codes = [_get(meta, "code")] + [r.get("code") for r in (_get(meta, "resumes") or [])]
-    commits = [c.get("git_commit") for c in codes if isinstance(c, dict) and c.get("git_commit")]
-    return tuple(dict.fromkeys(commits))
-
-
-def _last_value(path: Path) -> float:
-    """Value of a scalar's last logged point; NaN if the file is missing or empty."""
-    df = read_scalars(path)
-    return float(df["value"].iloc[-1]) if len(df) else math.nan
-
-
 def _evals_frame(scalars: dict[str, pd.Series], wall: pd.Series | None) -> pd.DataFrame:
-    cols = {}
-    for col, name in _EVAL_SCALARS.items():
-        if name in scalars:
-            cols[col] = scalars[name]
+    cols = {col: scalars[f"eval/{col}"] for col in EVAL_SCALARS if f"eval/{col}" in scalars}
     if "reward_mean" in cols:
         steps = cols["reward_mean"].index
     elif cols:
@@ -519,7 +452,7 @@ def _evals_frame(scalars: dict[str, pd.Series], wall: pd.Series | None) -> pd.Da
     else:
         steps = pd.Index([], dtype=np.int64)
     df = pd.DataFrame({"step": np.asarray(steps, dtype=np.int64)})
-    for col in _EVAL_SCALARS:
+    for col in EVAL_SCALARS:
         s = cols.get(col)
         df[col] = s.reindex(steps).to_numpy(float) if s is not None else np.nan
     # time/wall_s is logged on its own schedule: interpolate it linearly at the eval steps
@@ -537,28 +470,70 @@ def _evals_frame(scalars: dict[str, pd.Series], wall: pd.Series | None) -> pd.Da
 # ----------------------------------------------------------------------------- sweep
 
 
+def _copy_keys(run_dir: Path, row: dict) -> list[tuple]:
+    """Keys under which two run directories hold one run: its seed and the same config (but the
+    volatile keys), or its label (world, architecture, size, seed) and the same bytes in every
+    scalar CSV (a copy whose config.yaml was edited)."""
+    seed = row["seed"]
+    rd = RunDir(run_dir)
+    keys = []
+    try:
+        record = rd.load([])
+        if record.config is not None and record.config.raw:
+            keys.append(("config", record.config.identity(), seed))
+    except ValueError:
+        pass
+    digest = hashlib.sha256()
+    names = rd.scalar_names()
+    for name in names:
+        digest.update(name.encode() + b"\0" + rd.scalar_path(name).read_bytes() + b"\0")
+    if names:
+        keys.append(("scalars", digest.hexdigest(), seed, row["env"], row["arch"], row["size_label"]))
+    return keys
+
+
 def load_sweep(root: str | Path, include_incomplete: bool = False) -> SweepData:
     """Load every run directory below ``root``.
 
-    Never raises for bad runs: a broken run (unparseable JSON/YAML, nothing logged) or, unless
-    ``include_incomplete``, a run without ``summary.json`` goes to ``skipped`` with its reason.
+    Never raises for bad runs: each run directory left out goes to ``skipped`` with its status
+    and reason: ``broken`` (a file that does not read, nothing logged), ``inconsistent`` (a
+    summary that contradicts its CSVs, config or name: :func:`check_summary`), ``duplicate`` (a
+    copy of a run already loaded: same config and seed, or identical CSVs; a run counts once)
+    and, unless ``include_incomplete``, ``incomplete`` (no ``summary.json``).
     Raises ``FileNotFoundError`` only when ``root`` is not a directory.
     """
     root = Path(root)
     if not root.is_dir():
         raise FileNotFoundError(f"sweep root {root} is not a directory")
     rows, evals, skipped = [], [], []
+    seen: dict[tuple, str] = {}
+    loaded = []
     for d in find_run_dirs(root):
         rid = d.relative_to(root).as_posix() if d != root else d.name
         try:
-            row, ev = load_run(d, root)
-        except ValueError as e:
-            skipped.append({"run_id": rid, "run_dir": str(d), "status": "broken", "reason": str(e)})
+            row, ev = load_run_record(d, root)
+        except Inconsistent as e:
+            skipped.append({"run_id": rid, "run_dir": str(d), "status": "inconsistent", "reason": str(e)})
+            continue
+        except (ValueError, OSError) as e:  # the reason names the run's files relative to its directory
+            skipped.append({"run_id": rid, "run_dir": str(d), "status": "broken",
+                            "reason": str(e).replace(f"{d}{os.sep}", "")})
+            continue
+        loaded.append((d, rid, row, ev))
+    # complete runs first, so that a copy is never kept in place of the finished run
+    for d, rid, row, ev in sorted(loaded, key=lambda t: t[2]["status"] != "complete"):
+        keys = _copy_keys(d, row)
+        original = next((seen[k] for k in keys if k in seen), None)
+        if original is not None:
+            skipped.append({"run_id": rid, "run_dir": str(d), "status": "duplicate",
+                            "reason": f"a copy of {original} (same config and seed, or the same CSVs): "
+                                      "a run counts once"})
             continue
         if row["status"] != "complete" and not include_incomplete:
             skipped.append({"run_id": rid, "run_dir": str(d), "status": "incomplete",
                             "reason": f"no summary.json ({row['n_evals']} evaluations logged)"})
             continue
+        seen.update({k: rid for k in keys})
         rows.append(row)
         evals.append(ev)
     runs = pd.DataFrame(rows, columns=RUN_COLUMNS)
@@ -566,6 +541,8 @@ def load_sweep(root: str | Path, include_incomplete: bool = False) -> SweepData:
         runs = _order(runs).reset_index(drop=True)
     ev = pd.concat(evals, ignore_index=True) if evals else pd.DataFrame(columns=EVAL_COLUMNS)
     sk = pd.DataFrame(skipped, columns=["run_id", "run_dir", "status", "reason"])
+    if len(sk):
+        sk = sk.sort_values("run_id", kind="stable").reset_index(drop=True)
     return SweepData(root=root, runs=runs, evals=ev, skipped=sk)
 
 

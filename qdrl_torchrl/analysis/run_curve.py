@@ -13,18 +13,20 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
-from .loading import load_run, read_scalar_csv
+from qdrl_torchrl.rundir import RunDir
 
-CURVE = "curve.png"
+from .loading import load_run_record
+
+CURVE = "curve.png"  # next to the run's files (rundir.py)
 PANELS = ("eval/reward_mean", "train/episode_reward", "train/loss", "train/epsilon")
 
 
 def plot_run(run_dir: str | Path) -> Figure:
     """The four-panel learning curve of ``run_dir``; raises ``ValueError`` for a run without scalars."""
     run_dir = Path(run_dir)
-    row, _ = load_run(run_dir)
-    sc = run_dir / "scalars"
-    series = {name: read_scalar_csv(sc / f"{name}.csv") for name in (*PANELS, "eval/reward_std")}
+    row, _ = load_run_record(run_dir)
+    rd = RunDir(run_dir)
+    series = {name: rd.read_scalar(name) for name in (*PANELS, "eval/reward_std")}
     fig = Figure(figsize=(7.0, 8.0), layout="constrained")
     axes = fig.subplots(len(PANELS), 1, sharex=True)
     ev, std = series["eval/reward_mean"], series["eval/reward_std"].reindex(series["eval/reward_mean"].index)

@@ -8,7 +8,11 @@ only at episode boundaries, where that snapshot fully describes the env.
 The file holds tensors and plain Python values only (numpy arrays are stored as tensors), so it
 loads with ``torch.load(weights_only=True)``: a file that asks to build any other object (a
 pickle ``__reduce__`` payload, say) is refused before anything in it runs. What is loaded is
-checked key by key and shape by shape against the model the run's config builds.
+checked key by key and shape by shape against the model the run's config builds, and against
+what the checkpoint records it was trained on (``trained_on``: the world, the observation and
+action specs, the config and its hash), so weights trained in one world are never scored or
+trained on in another. It also records the scalar CSVs as they were (``scalars``: lines and
+sha256 per file), which a resume checks (``rundir.truncate_scalars``).
 """
 
 from __future__ import annotations
@@ -22,9 +26,12 @@ import numpy as np
 import torch
 
 from qdrl_torchrl.config import ConfigError
-from qdrl_torchrl.training.run_files import RunFileError, write_atomic
+from qdrl_torchrl.rundir import RunFileError, scalar_record, trained_on, trained_on_mismatch, write_atomic
 
 SECTIONS = ("loss_module", "optimizer", "buffer", "target_updater_counter", "loop", "env_snapshot", "rng")
+#: Sections of checkpoints written since they were added (older checkpoints lack them).
+RECORDS = ("trained_on", "scalars")
+ZIP_MAGIC = b"PK\x03\x04"  # torch.save's format is a zip archive
 _ARRAY = "__ndarray__"  # marks a numpy array stored as a tensor
 
 
@@ -70,8 +77,11 @@ def set_rng_states(states: dict) -> None:
 
 
 def save_checkpoint(path: Path, *, loss_module, optimizer, buffer, target_updater,
-                    loop_state: dict, env_snapshot: dict | None) -> None:
-    """Write the checkpoint atomically: a crash or a full disk mid-write keeps the previous one."""
+                    loop_state: dict, env_snapshot: dict | None, trained_on: dict | None = None) -> None:
+    """Write the checkpoint atomically: a crash or a full disk mid-write keeps the previous one.
+
+    ``trained_on``: ``rundir.trained_on`` of the run; the scalar CSVs next to ``path`` are recorded.
+    """
     path = Path(path)
     payload = {
         "loss_module": loss_module.state_dict(),
@@ -82,6 +92,8 @@ def save_checkpoint(path: Path, *, loss_module, optimizer, buffer, target_update
         # the two parts with numpy arrays (state dicts keep their metadata: left as they are)
         "env_snapshot": to_plain(env_snapshot),
         "rng": to_plain(rng_states()),
+        "trained_on": trained_on,
+        "scalars": scalar_record(path.parent),
     }
     # Serialised in memory first: torch.save on a full disk fails with an opaque "unexpected
     # pos" error, a plain file write with ENOSPC.
@@ -96,7 +108,18 @@ def save_checkpoint(path: Path, *, loss_module, optimizer, buffer, target_update
 def load_checkpoint(path: Path) -> dict:
     """Read a checkpoint (tensors and plain values only) or raise a one-line ``CheckpointError``."""
     path = Path(path)
-    fix = f"delete it to restart the run from scratch (rm {path})"
+    fix = (f"a run keeps only its latest checkpoint, so delete it and rerun to train the run again from the "
+           f"start (rm {path})")
+    try:
+        with open(path, "rb") as fh:
+            magic = fh.read(4)
+    except IsADirectoryError:
+        raise CheckpointError(f"{path} is a directory, not a checkpoint; remove it and rerun") from None
+    except OSError as exc:
+        raise CheckpointError(f"cannot read {path} ({exc.strerror}); expected a readable checkpoint") from None
+    if magic != ZIP_MAGIC:
+        what = "is empty" if not magic else "is not a checkpoint (not a file torch.save writes)"
+        raise CheckpointError(f"{path} {what}; expected a checkpoint written by this package: {fix}")
     try:
         payload = torch.load(path, map_location="cpu", weights_only=True)
     except pickle.UnpicklingError as exc:
@@ -107,15 +130,16 @@ def load_checkpoint(path: Path) -> dict:
                                   f"loaded (it could run code{': ' + detail if detail else ''}); expected a "
                                   f"checkpoint written by this package: {fix}") from None
         raise CheckpointError(f"{path} is corrupt or truncated ({exc}); {fix}") from None
-    except OSError as exc:
-        raise CheckpointError(f"cannot read {path} ({exc.strerror}); expected a readable checkpoint") from None
+    except OSError as exc:  # a truncated archive: "Invalid argument" from the zip reader's seek
+        raise CheckpointError(f"{path} is corrupt or truncated ({exc.strerror or exc}); {fix}") from None
     except Exception as exc:  # junk bytes fail anywhere in the reader (EOFError, KeyError, RuntimeError, ...)
         first = (str(exc).strip().splitlines() or [""])[0].split(". ")[0].rstrip(".")
         raise CheckpointError(f"{path} is corrupt or truncated ({type(exc).__name__}: {first}); {fix}") from None
     if not isinstance(payload, dict) or set(SECTIONS) - set(payload):
         missing = sorted(set(SECTIONS) - set(payload)) if isinstance(payload, dict) else list(SECTIONS)
         raise CheckpointError(f"{path} is not a training checkpoint (missing: {', '.join(missing)}); {fix}")
-    return {**payload, "env_snapshot": from_plain(payload["env_snapshot"]), "rng": from_plain(payload["rng"])}
+    return {**{k: None for k in RECORDS}, **payload, "env_snapshot": from_plain(payload["env_snapshot"]),
+            "rng": from_plain(payload["rng"])}
 
 
 def check_state_dict(expected: dict, loaded: dict, path: Path) -> None:
@@ -147,13 +171,32 @@ def _few(items: list[str], n: int = 3) -> str:
     return ", ".join(items[:n]) + more
 
 
-def load_checked(path: Path, loss_module) -> dict:
-    """Load ``path`` and check its networks against ``loss_module``; load them into it.
+def trained_on_of(run_dir: Path, env) -> dict:
+    """``rundir.trained_on`` of the run in ``run_dir`` whose (TorchRL) training env is ``env``."""
+    return trained_on(run_dir, env.observation_spec["observation"].shape[-1], env.action_spec.space.n)
+
+
+def check_trained_on(saved: dict | None, expected: dict | None, path: Path) -> None:
+    """Raise ``CheckpointError`` naming what differs when the checkpoint was trained on another world,
+    other specs or another config than the run's (checkpoints from before the record: not checked)."""
+    if saved is None or expected is None:
+        return
+    differ = trained_on_mismatch(saved, expected)
+    if differ:
+        raise CheckpointError(f"{path} was trained on another run than this run directory's config.yaml describes "
+                              f"({'; '.join(differ)}); expected the config.yaml it was trained with: restore it, "
+                              "or train a new run for this config")
+
+
+def load_checked(path: Path, loss_module, trained_on: dict | None = None) -> dict:
+    """Load ``path`` and check its networks against ``loss_module`` (and, given the run's
+    ``trained_on``, what it was trained on); load them into it.
 
     Returns the whole checkpoint (for a resume, :func:`restore_checkpoint` loads the rest).
     """
     payload = load_checkpoint(path)
     check_state_dict(dict(loss_module.state_dict()), dict(payload["loss_module"]), path)
+    check_trained_on(payload.get("trained_on"), trained_on, path)
     loss_module.load_state_dict(payload["loss_module"])
     return payload
 
