@@ -211,6 +211,17 @@ def test_dqn_shaped_update_matches_single_modules():
                 torch.testing.assert_close(getattr(st_online, name).grad[k], g, **TOL)
 
 
+@pytest.mark.skipif(not torch.cuda.is_available(), reason="needs a CUDA device")
+def test_cuda_matches_single_modules():  # pragma: no cover - run where a GPU is present
+    for method, case in (("dense", ("pqc3", "single")), ("grouped", ("pqc1", "pairs"))):
+        spec = _preset_spec(*case)
+        singles = [m.cuda() for m in _randomised(spec, method, 3, seed=3)]
+        stacked = StackedReuploadingPQC.from_modules(singles)
+        assert stacked.theta.is_cuda
+        x, w = _inputs(3, 64, spec, seed=3)
+        _assert_matches_singles(stacked, singles, x.cuda(), w.cuda())
+
+
 # --- the acting cache ---------------------------------------------------------------------
 
 
