@@ -39,7 +39,13 @@ from qdrl_torchrl.models.circuits import CircuitSpec
 from qdrl_torchrl.models.pqc import ReuploadingPQC
 from qdrl_torchrl.models.shots import ReadoutSampler, check_shots, encoding_angles
 from qdrl_torchrl.models.simulator.common import entangler_permutation, kron_batched, quat_to_su2, readout_matrix
-from qdrl_torchrl.models.statevector import block_quaternions_per_qubit, complex_dtype, layer_angles, layer_axes
+from qdrl_torchrl.models.statevector import (
+    block_quaternions_per_qubit,
+    complex_dtype,
+    layer_angles,
+    layer_axes,
+    layer_groups,
+)
 
 __all__ = ["NOISE_MAX_QUBITS", "SUPEROPERATOR_MAX_QUBITS", "NoisyPQC", "check_noise", "depolarize", "noisy_probabilities", "unitary_on_qubit"]
 
@@ -136,14 +142,21 @@ def noisy_probabilities(spec: CircuitSpec, theta: torch.Tensor, phi: torch.Tenso
     lam = 1 - 4 * p / 3
     rho = torch.zeros(b, d, d, dtype=complex_dtype(theta.dtype), device=theta.device)
     rho[:, 0, 0] = 1
-    ent = _NoisyEntangler(spec)
-    for t, (a, axes) in enumerate(zip(layer_angles(spec, theta.expand(b, *theta.shape), phi), layer_axes(spec))):
-        su2 = quat_to_su2(block_quaternions_per_qubit(a, axes))  # (B, Q, 2, 2)
-        if channels is not None:
-            u = kron_batched(list(su2.unbind(1)))  # (B, d, d)
+    angles = layer_angles(spec, theta.expand(b, *theta.shape), phi)
+    axes_list = layer_axes(spec)
+    if channels is not None:
+        # every layer's Kronecker product of its blocks at once (a group of layers shares axes)
+        layer_u = []
+        for g in layer_groups(spec):
+            su2 = quat_to_su2(block_quaternions_per_qubit(torch.stack([angles[t] for t in g]), axes_list[g[0]]))
+            layer_u += list(kron_batched(list(su2.unbind(2))).unbind(0))  # G x (B, d, d)
+        for u, channel in zip(layer_u, channels):
             rho = u @ rho @ u.mH
-            rho = (rho.reshape(b, d * d) @ channels[t].t().to(rho.dtype)).reshape(b, d, d)
-            continue
+            rho = (rho.reshape(b, d * d) @ channel.t().to(rho.dtype)).reshape(b, d, d)
+        return torch.diagonal(rho, dim1=-2, dim2=-1).real
+    ent = _NoisyEntangler(spec)
+    for a, axes in zip(angles, axes_list):
+        su2 = quat_to_su2(block_quaternions_per_qubit(a, axes))  # (B, Q, 2, 2)
         for q in range(n):  # the block, then its m channels as one (they commute with it)
             rho = depolarize(unitary_on_qubit(rho, su2[:, q], q, n), lam ** len(axes[q]), q, n)
         rho = ent(rho, lam, n)
