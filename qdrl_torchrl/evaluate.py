@@ -8,6 +8,8 @@ worlds only; ``.gif``: an animation of the env's rendered frames). Options (``--
 
 from __future__ import annotations
 
+import argparse
+import os
 import sys
 from pathlib import Path
 
@@ -15,9 +17,21 @@ import torch
 from tensordict import TensorDict
 
 from qdrl_torchrl.cli import Parser, positive_int
-from qdrl_torchrl.config import ConfigError, load_run_config
+from qdrl_torchrl.config import ConfigError
+from qdrl_torchrl.rundir import RunDir
 
 OUT_SUFFIXES = (".png", ".gif")
+
+
+def non_negative_int(text: str) -> int:
+    """An evaluation seed: an integer >= 0 (what gymnasium's ``reset(seed=...)`` takes)."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 0; got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 0; got {value}")
+    return value
 
 
 def parse_args(argv: list[str] | None = None):
@@ -27,14 +41,22 @@ def parse_args(argv: list[str] | None = None):
                         help="the run directory (holds checkpoint.pt and config.yaml)")
     parser.add_argument("--episodes", type=positive_int, default=None,
                         help="evaluation episodes (default: the run's evaluation protocol)")
-    parser.add_argument("--seed", type=int, default=0, help="seed of the evaluation episodes (default 0)")
+    parser.add_argument("--seed", type=non_negative_int, default=0,
+                        help="seed of the evaluation episodes, an integer >= 0 (default 0)")
     parser.add_argument("--out", type=Path, default=None,
                         help="also draw one greedy episode: .png (trajectory) or .gif (animation)")
     args = parser.parse_args(argv)
-    if not (args.run_dir / "checkpoint.pt").is_file() or not (args.run_dir / "config.yaml").is_file():
+    rd = RunDir(args.run_dir)
+    if not rd.checkpoint_path.is_file() or not rd.config_path.is_file():
         parser.error(f"run_dir={args.run_dir} holds no checkpoint.pt and config.yaml; expected a run directory")
     if args.out is not None and args.out.suffix.lower() not in OUT_SUFFIXES:
         parser.error(f"out={args.out}: expected a file ending in {' or '.join(OUT_SUFFIXES)}")
+    if args.out is not None:  # checked before scoring, not after
+        folder = args.out.parent
+        if not folder.is_dir():
+            parser.error(f"out={args.out}: the folder {folder} does not exist; expected a path in an existing folder")
+        if not os.access(folder, os.W_OK | os.X_OK):
+            parser.error(f"out={args.out}: the folder {folder} is not writable; expected a folder you can write to")
     return args
 
 
@@ -61,39 +83,21 @@ def greedy_episode(actor, env, seed: int, max_steps: int, frames: bool = False):
 
 def main(argv: list[str] | None = None) -> dict:
     args = parse_args(argv)
-    from qdrl_torchrl.quiet import quiet_torchrl
-    from qdrl_torchrl.plan import make_plan
-    from qdrl_torchrl.training.checkpoint import load_checked
-    from qdrl_torchrl.training.environments import make_env, make_eval_env, make_gym_env
+    from qdrl_torchrl.trained import load_agent
+    from qdrl_torchrl.training.environments import make_eval_env, make_gym_env
     from qdrl_torchrl.training.evaluation import evaluate
-    from qdrl_torchrl.training.loop import build_agent
 
-    quiet_torchrl()
     run_dir = args.run_dir
-    try:
-        cfg = load_run_config(run_dir / "config.yaml")
+    try:  # config.yaml read and checked, the checkpoint checked against it (keys, shapes, world, specs)
+        cfg, plan, agent = load_agent(run_dir)
     except ConfigError as exc:
-        print(f"error: {run_dir / 'config.yaml'}: {exc}", file=sys.stderr)
-        sys.exit(2)
-    try:
-        plan = make_plan(cfg)
-    except ConfigError as exc:
-        print(f"error: {run_dir / 'config.yaml'}: {exc}", file=sys.stderr)
+        print(f"error: {exc}", file=sys.stderr)
         sys.exit(2)
     torch.set_num_threads(plan.torch_threads)
     world = cfg.env
     if args.out is not None and args.out.suffix.lower() == ".png" and world.kind != "turtlebot":
         print(f"error: out={args.out}: a .png trajectory draws Turtlebot worlds only; expected a .gif",
               file=sys.stderr)
-        sys.exit(2)
-    env = make_env(world.kind, world.gym_id, max_episode_steps=world.max_episode_steps,
-                   progress_margin=world.progress_margin)
-    agent = build_agent(plan, env)
-    env.close()
-    try:
-        load_checked(run_dir / "checkpoint.pt", agent.loss_module)
-    except ConfigError as exc:
-        print(f"error: {exc}", file=sys.stderr)
         sys.exit(2)
     episodes = args.episodes or cfg.eval.episodes
     mode = plan.eval_mode

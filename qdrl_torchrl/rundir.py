@@ -126,7 +126,7 @@ def _write_error(path: Path, exc: OSError, existed: bool) -> RunFileError:
         return RunFileError(f"no space left on {path.parent} while writing {path.name} ({kept}); free some "
                             "space and rerun the same command to resume")
     if isinstance(exc, IsADirectoryError) or path.is_dir():
-        return RunFileError(f"{path} is a directory, not a file; expected a file there: remove the directory "
+        return RunFileError(f"{path} is a directory, not a file; expected a file there: remove it "
                             "and rerun")
     return RunFileError(f"cannot write {path} ({exc.strerror or exc}); expected a writable run directory")
 

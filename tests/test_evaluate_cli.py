@@ -78,3 +78,86 @@ def test_evaluate_bad_out_suffix(trained, tmp_path):
     run_dir, _ = trained
     proc = run_module("qdrl_torchrl.evaluate", f"run_dir={run_dir}", "out=x.mp4", cwd=tmp_path, timeout=120)
     assert proc.returncode == 2 and "out=x.mp4: expected a file ending in .png or .gif" in proc.stderr
+
+
+def evaluate_in_process(capsys, *args: str) -> tuple[int, list[str]]:
+    """``python -m qdrl_torchrl.evaluate args`` in this process: (exit status, stderr lines)."""
+    from qdrl_torchrl.evaluate import main
+
+    capsys.readouterr()
+    with pytest.raises(SystemExit) as stopped:
+        main(list(args))
+    return stopped.value.code, [ln for ln in capsys.readouterr().err.splitlines() if ln.strip()]
+
+
+def copy_of(run_dir, tmp_path):
+    import shutil
+
+    return shutil.copytree(run_dir, tmp_path / run_dir.name)
+
+
+def test_a_checkpoint_is_refused_in_another_world_by_name(trained, tmp_path, capsys):
+    """config.yaml edited to the 5x5 world: the 3x3 weights fit its shapes, but the checkpoint
+    records what it was trained on."""
+    import yaml
+
+    run_dir = copy_of(trained[0], tmp_path)
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        five = compose("config", overrides=["env=5x5", "+model=pqc1-L12"])
+    cfg = yaml.safe_load((run_dir / "config.yaml").read_text())
+    cfg["env"] = dict(five.env)
+    (run_dir / "config.yaml").write_text(yaml.safe_dump(cfg))
+    status, err = evaluate_in_process(capsys, f"run_dir={run_dir}")
+    assert status == 2 and len(err) == 1, err
+    assert err[0].startswith(f"error: {run_dir / 'checkpoint.pt'} was trained on another run than this run "
+                             "directory's config.yaml describes (env.name 3x3 (checkpoint) vs 5x5 (config.yaml)")
+    assert "expected the config.yaml it was trained with" in err[0]
+
+
+def test_a_corrupt_config_yaml_is_one_line(trained, tmp_path, capsys):
+    run_dir = copy_of(trained[0], tmp_path)
+    (run_dir / "config.yaml").write_text("seed: [4\narch: {name: pqc1\n")
+    status, err = evaluate_in_process(capsys, f"run_dir={run_dir}")
+    assert status == 2 and len(err) == 1 and err[0].startswith(f"error: {run_dir / 'config.yaml'} is not valid YAML")
+
+
+@pytest.mark.parametrize("args,message", [
+    (["seed=-1"], "argument --seed: expected an integer >= 0; got -1"),
+    (["out=/nonexistent/folder/x.gif"], "out=/nonexistent/folder/x.gif: the folder /nonexistent/folder does not "
+                                        "exist; expected a path in an existing folder"),
+])
+def test_bad_seed_and_out_folder_are_refused_before_scoring(trained, capsys, args, message):
+    status, err = evaluate_in_process(capsys, f"run_dir={trained[0]}", *args)
+    assert status == 2 and len(err) == 1 and message in err[0], err
+
+
+def test_load_run_gives_the_trained_qnet_and_its_expectation_values(trained):
+    """``qdrl_torchrl.load_run``: typed config, the trained TensorDictModule, its circuit spec, and
+    expectation values equal to an independent PennyLane circuit with the same parameters."""
+    pytest.importorskip("pennylane")
+    import torch
+    from tensordict import TensorDict
+    from tensordict.nn import TensorDictModule
+
+    import qdrl_torchrl
+    from qdrl_torchrl.models.circuits import CircuitSpec
+    from qdrl_torchrl.models.pennylane_backend import to_pennylane_qnode
+    from qdrl_torchrl.training.checkpoint import load_checkpoint
+
+    run_dir, summary = trained
+    run = qdrl_torchrl.load_run(run_dir)
+    assert run.config.env.name == "3x3" and run.config.layers == 12 and run.summary.iterations == 50
+    assert isinstance(run.qnet, TensorDictModule) and isinstance(run.circuit, CircuitSpec)
+    assert run.qnet.in_keys == ["observation"] and run.qnet.out_keys == ["action_value"]
+    saved = load_checkpoint(run_dir / "checkpoint.pt")["loss_module"]
+    theta = next(v for k, v in saved.items() if k.endswith("module.theta") and not k.startswith("target"))
+    assert torch.equal(run.network.theta.detach(), theta)  # the trained parameters, not a fresh init
+    x = torch.rand(5, 3, generator=torch.Generator().manual_seed(0)) * 2 - 1
+    expectations = run.expectations(x)
+    qnode = to_pennylane_qnode(run.qnet)
+    reference = torch.stack([torch.as_tensor(qnode(xi.double().numpy()), dtype=torch.float64).reshape(-1)
+                             for xi in x])
+    assert expectations.shape == (5, 3)
+    assert torch.allclose(expectations.double(), reference, atol=1e-5)
+    td = run.qnet(TensorDict({"observation": x}, batch_size=[5]))
+    assert torch.allclose(td["action_value"], run.network.output_scale.detach() * expectations, atol=1e-6)

@@ -28,6 +28,10 @@ FROZENLAKE_GOAL_REWARD = 1.0
 class BinaryFrozenLake(gym.Wrapper):
     """FrozenLake-v1 with binary-encoded states and the paper's shaped reward."""
 
+    #: An episode reached the goal when it terminated with a positive reward (a hole terminates it
+    #: too, with -0.2): ``training.evaluation.episode_goal``.
+    goal_by_positive_reward = True
+
     def __init__(self, env: gym.Env):
         super().__init__(env)
         n_states = env.observation_space.n

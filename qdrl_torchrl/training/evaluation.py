@@ -14,6 +14,14 @@ alone from its seed.
 
 Returns are summed in float32, like the training env's ``episode_reward`` (TorchRL's reward
 spec), so an evaluation's return and a training episode's return agree to the bit.
+
+A *goal* (``eval/goals``, ``best_eval_goals``) is an episode that succeeded, decided from its last
+step (:func:`episode_goal`): a success key the env reports in ``info`` (``is_success``, as
+gymnasium-robotics does, or ``success``); this package's Turtlebot worlds report
+``info["event"] == "goal"``; the FrozenLake baseline reaches the goal with a positive reward (a
+hole also terminates it); any other env: the episode terminated (ended by its own condition, not
+cut by the time limit), e.g. Acrobot-v1 swung up, MountainCar-v0 reached the flag. For an env whose
+termination means failure (CartPole's pole falling), ``eval/goals`` counts those failures.
 """
 
 from __future__ import annotations
@@ -35,7 +43,7 @@ EVAL_MODES = ("single-deterministic", "batched")
 class EvalResult:
     reward_mean: float
     reward_std: float
-    goals: float          # episodes that ended by reaching the goal (terminated, reward > 0)
+    goals: float          # episodes that reached the goal (``episode_goal``)
     length_mean: float
     episode_rewards: tuple
 
@@ -47,7 +55,7 @@ class Episodes:
     ``actions`` (n, max_steps) int64, -1 after an episode's end; ``rewards`` (n, max_steps)
     float32, 0 after the end; ``returns`` (n,) float32; ``lengths`` (n,) int64;
     ``terminated`` and ``truncated`` (n,) bool, how each episode ended (both false: still
-    running after ``max_steps``).
+    running after ``max_steps``); ``goals`` (n,) bool, which reached the goal (:func:`episode_goal`).
     """
 
     actions: torch.Tensor
@@ -56,12 +64,30 @@ class Episodes:
     lengths: torch.Tensor
     terminated: torch.Tensor
     truncated: torch.Tensor
+    goals: torch.Tensor
 
     @property
     def reached(self) -> torch.Tensor:
-        """Episodes that ended by reaching the goal: terminated with a positive last reward."""
-        last = self.rewards.gather(1, (self.lengths - 1).clamp(min=0).unsqueeze(1)).squeeze(1)
-        return self.terminated & (last > 0)
+        """Episodes that reached the goal (:func:`episode_goal`)."""
+        return self.goals
+
+
+SUCCESS_KEYS = ("is_success", "success")
+
+
+def episode_goal(env, info: dict, reward: float, terminated: bool) -> bool:
+    """Whether an episode whose last step gave ``info``, ``reward`` and ``terminated`` reached its goal
+    (see the module docstring): a success key in ``info``; the Turtlebot worlds' ``info["event"]``;
+    an env marked ``goal_by_positive_reward`` (the FrozenLake baseline): terminated with a positive
+    reward; otherwise: terminated."""
+    for key in SUCCESS_KEYS:
+        if key in info:
+            return bool(info[key])
+    if "event" in info:  # the Turtlebot worlds: "goal", "collision" or ""
+        return info["event"] == "goal"
+    if getattr(env, "goal_by_positive_reward", False):
+        return bool(terminated and reward > 0)
+    return bool(terminated)
 
 
 def eval_mode(kind: str, world_is_static: bool) -> str:
@@ -97,9 +123,22 @@ def run_episodes(eval_envs: EvalEnvs, actor, *, max_steps: int, seed: int) -> Ep
     start), as an env seeded by TorchRL's ``set_seed`` and then rolled out would.
     """
     envs = eval_envs.envs
-    n = len(envs)
     obs_dtype = envs[0].observation_space.dtype
-    for env, episode_seed in zip(envs, episode_seeds(seed, n)):
+
+    def act(running: list[int], obs: list) -> list[int]:
+        batch = torch.from_numpy(np.stack([obs[i] for i in running]).astype(obs_dtype, copy=False))
+        td = TensorDict({"observation": batch.to(eval_envs.device)}, batch_size=[len(running)])
+        return actor(td)["action"].tolist()
+
+    return play_episodes(envs, episode_seeds(seed, len(envs)), act, max_steps=max_steps)
+
+
+def play_episodes(envs: list, seeds: list[int], act, *, max_steps: int) -> Episodes:
+    """One greedy episode in each env, in lock-step: env ``i`` reset with ``seeds[i]`` and then
+    once more without a seed; ``act(running, obs)`` gives the actions of the envs ``running``
+    (indices) from every env's latest observation ``obs``."""
+    n = len(envs)
+    for env, episode_seed in zip(envs, seeds):
         env.reset(seed=episode_seed)
     obs = [env.reset()[0] for env in envs]
     actions = np.full((n, max_steps), -1, dtype=np.int64)
@@ -108,26 +147,28 @@ def run_episodes(eval_envs: EvalEnvs, actor, *, max_steps: int, seed: int) -> Ep
     lengths = np.zeros(n, dtype=np.int64)
     terminated = np.zeros(n, dtype=bool)
     truncated = np.zeros(n, dtype=bool)
+    goals = np.zeros(n, dtype=bool)
     running = list(range(n))
     with set_exploration_type(ExplorationType.DETERMINISTIC):
         for t in range(max_steps):
-            batch = torch.from_numpy(np.stack([obs[i] for i in running]).astype(obs_dtype, copy=False))
-            td = TensorDict({"observation": batch.to(eval_envs.device)}, batch_size=[len(running)])
-            chosen = actor(td)["action"].tolist()
+            chosen = act(running, obs)
             still_running = []
             for i, action in zip(running, chosen):
-                obs[i], reward, term, trunc, _ = envs[i].step(action)
+                obs[i], reward, term, trunc, info = envs[i].step(action)
                 actions[i, t] = action
                 rewards[i, t] = reward
                 returns[i] += rewards[i, t]
                 lengths[i] = t + 1
                 terminated[i], truncated[i] = term, trunc
-                if not (term or trunc):
+                if term or trunc:
+                    goals[i] = episode_goal(envs[i], info, rewards[i, t], term)
+                else:
                     still_running.append(i)
             running = still_running
             if not running:
                 break
-    return Episodes(*(torch.from_numpy(a) for a in (actions, rewards, returns, lengths, terminated, truncated)))
+    return Episodes(*(torch.from_numpy(a) for a in (actions, rewards, returns, lengths, terminated, truncated,
+                                                    goals)))
 
 
 def evaluate(eval_envs: EvalEnvs, actor, *, n_episodes: int, max_steps: int, mode: str,
@@ -144,7 +185,12 @@ def evaluate(eval_envs: EvalEnvs, actor, *, n_episodes: int, max_steps: int, mod
     if n_envs != expected:
         raise ValueError(f"mode={mode!r} with n_episodes={n_episodes} plays {expected} env(s) at once; "
                          f"got eval_envs with {n_envs}")
-    episodes = run_episodes(eval_envs, actor, max_steps=max_steps, seed=seed)
+    return result_of(run_episodes(eval_envs, actor, max_steps=max_steps, seed=seed), n_episodes=n_episodes, mode=mode)
+
+
+def result_of(episodes: Episodes, *, n_episodes: int, mode: str) -> EvalResult:
+    """An evaluation's result from its episodes (``single-deterministic``: the one episode counts
+    ``n_episodes`` times)."""
     returns = episodes.returns.to(torch.float64)
     lengths = episodes.lengths.to(torch.float64)
     reached = episodes.reached

@@ -8,14 +8,15 @@ from __future__ import annotations
 
 import fcntl
 import os
+import sys
 from pathlib import Path
 
 import torch
 
+from qdrl_torchrl import rundir
 from qdrl_torchrl.config import ConfigError
-from qdrl_torchrl.training import run_files
 
-LOCK = ".lock"
+LOCK = rundir.LOCK
 FLOAT_BYTES = 4
 
 
@@ -100,16 +101,26 @@ def config_diff(old, new, volatile) -> list[str]:
 
 
 def same_config_runs(out_dir: Path, prefix: str, resolved, volatile) -> list[Path]:
-    """Run dirs under ``out_dir`` named ``<prefix><seed>`` whose config equals ``resolved`` but for the seed."""
-    from omegaconf import OmegaConf
+    """Run dirs under ``out_dir`` named ``<prefix><seed>`` whose config equals ``resolved`` but for the seed.
 
+    A sibling whose ``config.yaml`` does not read is skipped with one warning line: another run's
+    broken file must not stop this command.
+    """
     out_dir = Path(out_dir)
     if not out_dir.is_dir():
         return []
     found = []
     for run_dir in sorted(out_dir.glob(f"{prefix}*")):
-        saved = run_dir / run_files.CONFIG
-        if saved.is_file() and not config_diff(OmegaConf.load(saved), resolved, (*volatile, "seed")):
+        saved = run_dir / rundir.CONFIG
+        if not saved.is_file():
+            continue
+        try:
+            config = rundir.read_config(saved)
+        except rundir.RunFileError as exc:
+            print(f"warning: skipped {run_dir} when looking for runs of this config: {exc}", file=sys.stderr,
+                  flush=True)
+            continue
+        if not config_diff(config, resolved, (*volatile, "seed")):
             found.append(run_dir)
     return found
 
@@ -126,7 +137,12 @@ class RunLock:
         self.fd: int | None = None
 
     def __enter__(self) -> RunLock:
-        fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o666)
+        try:
+            fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o666)
+        except OSError as exc:
+            what = "is a directory" if self.path.is_dir() else f"cannot be opened ({exc.strerror})"
+            raise ConfigError(f"{self.path} {what}; expected the run's lock file there (or none): remove it and "
+                              "rerun") from None
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
