@@ -15,18 +15,24 @@ ENV_KINDS = ("turtlebot", "frozenlake", "cartpole", "gym")
 
 
 class ResetSnapshot(gym.Wrapper):
-    """Remembers what the next ``reset()`` depends on, so a checkpoint can replay it exactly.
+    """Remembers what the current episode depends on, so a checkpoint can replay it exactly.
 
-    A checkpoint is taken right after an episode ended, when the collector has already reset
-    the env. What that reset drew (dynamic world: the goal; CartPole: the start) came from the
-    env's ``np_random`` and, for the dynamic world, the moving obstacles' state, captured here
-    just before every reset. ``restore_next_reset(snapshot)`` makes the next reset start from
-    that snapshot, so a resumed run's first episode is bit-identical to the original's.
+    What a reset draws (dynamic world: the goal; CartPole: the start) comes from the env's
+    ``np_random`` and, for the dynamic world, the moving obstacles' state, captured here just
+    before every reset (``last_reset_snapshot``); the steps since then are the actions taken,
+    recorded here too, on physics that is deterministic. ``episode_snapshot()`` is both: the
+    episode in progress, at any step. ``restore_next_reset(snapshot)`` makes the next reset start
+    from that snapshot and the steps after it take the recorded actions, whatever action they
+    are given (``replaying`` counts those left), so a resumed run's env is bit-identical to the
+    original's from the step the checkpoint was taken at, mid-episode or at an episode's end.
     """
 
     def __init__(self, env: gym.Env):
         super().__init__(env)
         self.last_reset_snapshot: dict | None = None
+        self._seed: int | None = None  # the seed of the current episode's reset, if it had one
+        self._actions: list[int] = []  # taken since the last reset
+        self._replay: list[int] = []  # still to take after a restored reset
         self._pending: dict | None = None
 
     def _capture(self) -> dict:
@@ -34,21 +40,42 @@ class ResetSnapshot(gym.Wrapper):
         extra = base.get_extra_state() if hasattr(base, "get_extra_state") else None
         return {"np_random": copy.deepcopy(base.np_random.bit_generator.state), "extra": extra}
 
+    def episode_snapshot(self) -> dict:
+        """The episode in progress: what its reset drew (or its seed), and the actions since."""
+        reset = self.last_reset_snapshot or {"np_random": None, "extra": None}
+        return {**reset, "seed": self._seed, "actions": list(self._actions)}
+
+    @property
+    def replaying(self) -> int:
+        """Steps left that take a restored episode's recorded actions."""
+        return len(self._replay)
+
     def restore_next_reset(self, snapshot: dict) -> None:
         self._pending = snapshot
 
     def reset(self, *, seed=None, options=None):
+        self._actions, self._replay = [], []
         if self._pending is not None and seed is None:
-            base = self.env.unwrapped
-            base.np_random.bit_generator.state = self._pending["np_random"]
-            if self._pending["extra"] is not None:
-                base.set_extra_state(self._pending["extra"])
-            self._pending = None
+            pending, self._pending = self._pending, None
+            self._replay = [int(a) for a in pending.get("actions", ())]
+            seed = pending.get("seed")  # an episode that began with a seeded reset replays from its seed
+            if seed is None:
+                base = self.env.unwrapped
+                base.np_random.bit_generator.state = pending["np_random"]
+                if pending["extra"] is not None:
+                    base.set_extra_state(pending["extra"])
+        self._seed = seed
         if seed is None:
             self.last_reset_snapshot = self._capture()
             return self.env.reset(options=options)
         self.last_reset_snapshot = None  # a seeded reset replays from its seed alone
         return self.env.reset(seed=seed, options=options)
+
+    def step(self, action):
+        if self._replay:
+            action = self._replay.pop(0)
+        self._actions.append(int(action))
+        return self.env.step(action)
 
 
 def make_gym_env(kind: str, gym_id: str, *, max_episode_steps: int,
