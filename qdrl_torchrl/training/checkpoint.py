@@ -1,9 +1,10 @@
 """Checkpoints: everything a run needs to continue bit-identically, loaded without running code.
 
 Saved: online and target networks (the loss module), optimizer, replay buffer, target-update
-counter, loop counters and statistics, RNG states (torch, numpy, python), and the snapshot the
-training env's current episode was reset from (see ``ResetSnapshot``). Checkpoints are taken
-only at episode boundaries, where that snapshot fully describes the env.
+counter, loop counters and statistics, RNG states (torch, numpy, python), and the training env's
+current episode: the snapshot it was reset from and the actions taken since (see
+``ResetSnapshot``), which a resume replays. Periodic checkpoints are taken at episode ends (no
+actions to replay); a stop signal's, at the step it arrives.
 
 The file holds tensors and plain Python values only (numpy arrays are stored as tensors), so it
 loads with ``torch.load(weights_only=True)``: a file that asks to build any other object (a
