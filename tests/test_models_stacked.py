@@ -351,6 +351,12 @@ def test_constructor_checks():
         StackedReuploadingPQC(3, 2)
     with pytest.raises(ValueError, match="modules: expected a non-empty sequence"):
         StackedReuploadingPQC.from_modules([])
+
+    class Subclass(ReuploadingPQC):
+        pass
+
+    with pytest.raises(ValueError, match=r"modules\[1\]: expected a ReuploadingPQC .*; got Subclass"):
+        StackedReuploadingPQC.from_modules([ReuploadingPQC(spec), Subclass(spec)])
     other = spec_from_arguments(3, 4, "pqc1", 3, 3)
     with pytest.raises(ValueError, match=r"modules\[1\]\.spec: expected that of modules\[0\]"):
         StackedReuploadingPQC.from_modules([ReuploadingPQC(spec), ReuploadingPQC(other)])

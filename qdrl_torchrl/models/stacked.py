@@ -131,11 +131,17 @@ class StackedReuploadingPQC(nn.Module):
     @classmethod
     def from_modules(cls, modules: Sequence[ReuploadingPQC]) -> StackedReuploadingPQC:
         """The stack of ``modules`` (K >= 1 :class:`ReuploadingPQC` of one spec, backend and
-        method), their parameters copied (not shared) in their dtype and device; member ``k`` is
-        ``modules[k]``."""
+        method; not a subclass such as a finite-shot or noisy circuit), their parameters copied
+        (not shared) in their dtype and device; member ``k`` is ``modules[k]``.  Hooks and
+        attributes other than the parameters are not carried over."""
         modules = list(modules)
-        if not modules or not all(isinstance(m, ReuploadingPQC) for m in modules):
-            raise ValueError(f"modules: expected a non-empty sequence of ReuploadingPQC; got {modules!r}")
+        if not modules:
+            raise ValueError("modules: expected a non-empty sequence of ReuploadingPQC; got none")
+        for i, m in enumerate(modules):
+            # exactly the class: a subclass (finite shots, noise) computes something else
+            if type(m) is not ReuploadingPQC:
+                raise ValueError(f"modules[{i}]: expected a ReuploadingPQC (exact values; subclasses "
+                                 f"are not stacked); got {type(m).__name__}")
         first = modules[0]
         for i, m in enumerate(modules[1:], 1):
             for attr in ("spec", "backend", "method"):
