@@ -43,3 +43,14 @@ def positive_int(text: str) -> int:
     if value < 1:
         raise argparse.ArgumentTypeError(f"expected an integer >= 1; got {value}")
     return value
+
+
+def seed_int(text: str) -> int:
+    """argparse type: a seed, an integer in 0..2**32-1 (what gymnasium's ``reset(seed=)`` takes)."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer in 0..{2**32 - 1}; got {text!r}") from None
+    if not 0 <= value < 2**32:
+        raise argparse.ArgumentTypeError(f"expected an integer in 0..{2**32 - 1}; got {value}")
+    return value

@@ -382,6 +382,24 @@ def check_env_name(name) -> None:
                           "(no '/', no '..', no brackets: it names the run directory), e.g. env.name=my_env")
 
 
+NAME_MAX, PATH_MAX = 255, 4096  # bytes of one file name and of a whole path (Linux, macOS: less)
+
+
+def check_path(key: str, value) -> None:
+    """A folder setting (``out_dir``, ``run_dir``) the OS can make: no file name in it longer than
+    ``NAME_MAX`` bytes, and room for the run's files below it (ENAMETOOLONG, one line)."""
+    if value is None:
+        return
+    parts = [p for p in str(value).split("/") if p]
+    long = next((p for p in parts if len(p.encode()) > NAME_MAX), None)
+    if long is not None:
+        raise ConfigError(f"{key}={str(value)[:40]}... is not allowed; expected folder names of at most "
+                          f"{NAME_MAX} bytes (one has {len(long.encode())}: the OS refuses it, ENAMETOOLONG)")
+    if len(str(value).encode()) > PATH_MAX - NAME_MAX:
+        raise ConfigError(f"{key}={str(value)[:40]}... is not allowed; expected a path of at most "
+                          f"{PATH_MAX - NAME_MAX} bytes (the run's files go below it; ENAMETOOLONG)")
+
+
 def _check_algo(a: AlgoConfig) -> None:
     """The ranges of the double-DQN hyper-parameters (before any run dir exists)."""
     for name in ("nn", "input_scale", "theta", "output_scale"):
@@ -475,6 +493,8 @@ def check(c: Config) -> None:
         if value not in allowed:
             raise ConfigError(f"{key}={value!r} is not allowed; expected one of {', '.join(allowed)}")
     check_env_name(c.env.name)
+    check_path("out_dir", c.out_dir)
+    check_path("run_dir", c.run_dir)
     _check_model(c)
     _check_circuit_execution(c)
     if c.seed is not None and (not _is_int(c.seed) or not 0 <= c.seed < 2**31):

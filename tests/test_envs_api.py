@@ -33,10 +33,18 @@ def test_ids_registered_with_time_limit():
 
 
 def test_register_is_idempotent():
-    with warnings.catch_warnings():
-        warnings.simplefilter("error")
+    """Registering again re-registers nothing (the same specs, no new ids) and warns about nothing
+    (gymnasium warns when an id is overridden)."""
+    register_envs()
+    before_ids = set(gym.registry)
+    before = {env_id: gym.registry[env_id] for env_id in ENV_IDS.values()}
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
         register_envs()
         register_envs()
+    assert [str(w.message) for w in caught] == []
+    assert set(gym.registry) == before_ids
+    assert all(gym.registry[env_id] is spec for env_id, spec in before.items())
 
 
 def test_deterministic_worlds_are_the_ones_with_one_goal_and_nothing_moving():
@@ -100,11 +108,17 @@ def test_bad_action(envs, bad):
         env.step(bad)
 
 
-def test_numpy_and_0d_actions_accepted(envs):
-    env = envs["3x3"].unwrapped
-    env.reset(seed=0)
-    env.step(np.int64(1))
-    env.step(np.array(2))
+def test_numpy_and_0d_actions_accepted():
+    """A numpy integer or a 0-d array steps exactly like the Python int of the same value."""
+    plain, numpy_ = TurtlebotNavEnv("3x3"), TurtlebotNavEnv("3x3")
+    plain.reset(seed=0), numpy_.reset(seed=0)
+    for action, same in ((1, np.int64(1)), (2, np.array(2)), (0, np.array(0, dtype=np.int32))):
+        a, b = plain.step(action), numpy_.step(same)
+        np.testing.assert_array_equal(a[0], b[0])
+        assert a[1:4] == b[1:4] and a[4]["event"] == b[4]["event"]
+    with pytest.raises((ValueError, TypeError)):
+        numpy_.step(np.array([1, 2]))  # not one action
+    plain.close(), numpy_.close()
 
 
 def test_step_before_reset_and_after_end():
@@ -242,7 +256,8 @@ def test_render_cli(tmp_path, capsys):
     main(["env=3x3", f"out={out}", "actions=0,0,2", "width=96"])
     assert out.stat().st_size > 1000
     for args, message in ((["env=foo", f"out={out}"], "invalid choice: 'foo'"),
-                          (["env=3x3", f"out={out}", "actions=0,5"], "got 5")):
+                          (["env=3x3", f"out={out}", "actions=0,5"], "got 5"),
+                          (["env=3x3", f"out={out}", "seed=-1"], "expected an integer in 0..4294967295; got -1")):
         capsys.readouterr()
         with pytest.raises(SystemExit) as exit_:
             main(args)

@@ -17,9 +17,9 @@ from conftest import REPO, run_module
 BAD_INPUT = [
     (["arch=foo"], "unknown arch 'foo'; expected one of nn, pqc, pqc1, pqc3"),
     (["env=6x6"], "unknown env '6x6'"),
-    (["arch=pqc1", "layers=0"], "layers=0 is out of range; expected an integer in 1..200"),
+    (["arch=pqc1", "layers=0"], "layers=0 is not allowed; expected an int in 1..200; got 0"),
     (["arch=nn", "layers=36"], "layers=36 is for the PQCs"),
-    (["arch=nn", "units=[16,8,4]"], "units=[16, 8, 4] is not allowed; expected two positive integers"),
+    (["arch=nn", "units=[16,8,4]"], "units=[16, 8, 4] is not allowed; expected a list of 2 positive ints"),
     (["lyers=36"], "unknown key 'lyers'; did you mean 'layers'?"),
     (["+lyers=36"], "unknown key 'lyers'; did you mean 'layers'?"),
     (["layers=abc"], "layers=abc is not allowed"),

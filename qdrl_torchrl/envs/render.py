@@ -97,7 +97,7 @@ def _actions(text: str) -> list[int]:
 
 
 def parse_args(argv: list[str] | None = None):
-    from qdrl_torchrl.cli import Parser, positive_int
+    from qdrl_torchrl.cli import Parser, positive_int, seed_int
 
     parser = Parser(prog="python -m qdrl_torchrl.envs.render",
                     description="Draw a Turtlebot world from above, optionally after a list of actions.")
@@ -105,7 +105,7 @@ def parse_args(argv: list[str] | None = None):
     parser.add_argument("--out", required=True, help="the PNG file to write")
     parser.add_argument("--actions", type=_actions, default=[],
                         help="comma-separated actions played from the reset: 0 forward, 1 right, 2 left")
-    parser.add_argument("--seed", type=int, default=0, help="seed of the reset (default 0)")
+    parser.add_argument("--seed", type=seed_int, default=0, help="seed of the reset, 0..2**32-1 (default 0)")
     parser.add_argument("--width", type=positive_int, default=480, help="image width in pixels (default 480)")
     parser.add_argument("--title", default=None, help="title (default: world, actions and return)")
     return parser.parse_args(argv)
