@@ -270,7 +270,7 @@ def test_execution_counts_by_phase():
             net(torch.rand(3))  # acting: one state
             with set_interaction_type(InteractionType.DETERMINISTIC):
                 net(torch.rand(4, 3))  # evaluation
-        net(torch.rand(5, 3)).sum().backward()  # a gradient-bearing learning forward
+        net(observation=torch.rand(5, 3)).sum().backward()  # a gradient-bearing learning forward
         c = execution_counts(net)
         shifted = 2 * rotations * 5
         assert c["executions_act"] == 1 and c["executions_eval"] == 4
@@ -300,3 +300,43 @@ def test_execution_counts_of_a_dqn_loss_and_an_nn():
     assert c["executions_learn_parameter_shift"] == 3 * 8 + 2 * 8 * (3 * 3 * 3 + 2 * 3)
     assert c["shots_total"] == 0  # exact expectation values
     assert execution_counts(make_qnet("nn", 3, 3, units=[4, 4])[0]) == {}
+
+
+# --------------------------------------------------------------------------------------------
+# config keys
+
+
+def _config(*overrides):
+    from hydra import compose, initialize_config_dir
+
+    from qdrl_torchrl.config import CONF_DIR, to_config
+
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base=None):
+        return to_config(compose(config_name="config", overrides=list(overrides)))
+
+
+def test_config_keys_default_to_exact_and_are_checked():
+    from qdrl_torchrl.config import ConfigError
+
+    a = _config("arch=pqc3", "env=3x3").arch
+    assert (a.shots, a.gradient, a.noise) == (None, "exact", None)
+    a = _config("arch=pqc3", "env=3x3", "arch.shots=1000", "arch.gradient=parameter_shift").arch
+    assert (a.shots, a.gradient) == (1000, "parameter_shift")
+    for overrides, message in (
+        (("arch.shots=0",), "arch.shots: expected null"),
+        (("arch.gradient=adjoint",), "arch.gradient: expected one of exact, parameter_shift"),
+        (("arch.noise=0.01", "arch.gradient=parameter_shift"), "arch.gradient: expected exact with arch.noise"),
+    ):
+        with pytest.raises(ConfigError, match=message):
+            _config("arch=pqc3", "env=3x3", *overrides)
+    with pytest.raises(ConfigError, match="for arch=nn"):
+        _config("arch=nn", "env=3x3", "arch.shots=10")
+
+
+def test_shots_make_a_static_world_evaluate_all_its_episodes():
+    """With shot noise the greedy policy is random: one episode no longer stands for ten."""
+    from qdrl_torchrl.plan import make_plan
+
+    assert make_plan(_config("arch=pqc1", "env=3x3", "layers=2")).eval_mode == "single-deterministic"
+    assert make_plan(_config("arch=pqc1", "env=3x3", "layers=2", "arch.shots=100")).eval_mode == "batched"
+    assert make_plan(_config("arch=pqc1", "env=3x3", "layers=2", "arch.noise=0.01")).eval_mode == "single-deterministic"

@@ -337,8 +337,8 @@ class ExecutionCounter:
     def __init__(self):
         self.counts = dict.fromkeys(COUNT_KEYS, 0)
 
-    def __call__(self, net: nn.Module, args) -> None:
-        obs = torch.as_tensor(args[0])
+    def __call__(self, net: nn.Module, args, kwargs) -> None:
+        obs = torch.as_tensor(args[0] if args else kwargs["observation"])
         n = obs.numel() // max(net.spec.n_features, 1)
         learn = torch.is_grad_enabled()
         if learn:
@@ -373,7 +373,7 @@ def attach_counter(net: ReuploadingPQC) -> ExecutionCounter:
     if counter is None:
         counter = ExecutionCounter()
         net.execution_counter = counter
-        net.register_forward_pre_hook(counter)
+        net.register_forward_pre_hook(counter, with_kwargs=True)
     return counter
 
 
