@@ -9,14 +9,18 @@ VENV   ?= .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 PYTEST_ARGS ?=
+# Where pip gets torch. Empty (the default): pip's own configured index only, as for every other
+# package. On a fresh Linux machine, PyPI's torch wheel is the CUDA build (several GB); for the
+# small CPU build: make TORCH_INDEX=https://download.pytorch.org/whl/cpu
+TORCH_INDEX ?=
 
 .PHONY: setup run test bench clean-venv
 
 $(STAMP): pyproject.toml requirements/tested.txt
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
-	# torch first and pinned: an unpinned torch would pull a multi-GB CUDA build.
-	$(PY) -m pip install --quiet torch==2.13.0
+	# torch first and pinned (the tested 2.13.0; the package's torch cap keeps pip from replacing it)
+	$(PY) -m pip install --quiet torch==2.13.0 $(if $(TORCH_INDEX),--index-url $(TORCH_INDEX))
 	$(PY) -m pip install --quiet -c requirements/tested.txt -e ".[test]"
 	touch $(STAMP)
 
