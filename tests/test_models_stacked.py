@@ -283,6 +283,24 @@ def test_functional_parameter_swap_and_deepcopy():
         torch.testing.assert_close(src(x[:, 0]), dst(x[:, 0]))
 
 
+def test_a_failed_vmap_leaves_the_acting_caches_clean():
+    """torch.func.vmap is not supported by the simulator (out= products); a failed attempt must
+    leave no wrapped tensor in a cache (which would break every later gradient-free call)."""
+    from torch.func import functional_call, stack_module_state, vmap
+
+    spec = _preset_spec("pqc1", "single")
+    singles = _randomised(spec, "dense", 3, seed=1)
+    stacks = [StackedReuploadingPQC.from_modules(singles[:2]), StackedReuploadingPQC.from_modules(singles[1:])]
+    x = torch.randn(3, 2, 3)  # vmapped over dim 0: a single's [2, 3] batch, a stack's [K=2, 3]
+    for net, group in ((singles[0], singles), (stacks[0], stacks * 2)):
+        params, buffers = stack_module_state(group[:3])
+        expected = net(x[0]).detach()
+        with torch.no_grad(), pytest.raises(RuntimeError):
+            vmap(lambda p, b, xx, net=net: functional_call(net, (p, b), (xx,)))(params, buffers, x)
+        with torch.no_grad():
+            torch.testing.assert_close(net(x[0]), expected, **TOL)
+
+
 # --- construction, members, shapes ----------------------------------------------------------
 
 

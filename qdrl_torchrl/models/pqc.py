@@ -19,11 +19,17 @@ from qdrl_torchrl.models.circuits import (
 )
 from qdrl_torchrl.models.simulator.common import entangler_permutation, readout_matrix
 
-__all__ = ["ReuploadingPQC", "BACKENDS", "METHODS", "spec_from_arguments"]
+__all__ = ["ReuploadingPQC", "BACKENDS", "METHODS", "is_transformed", "spec_from_arguments"]
 
 BACKENDS = ("fast", "pennylane")
 METHODS = ("auto", "dense", "grouped")
 AUTO_DENSE_MAX_QUBITS = 4  # "auto": dense up to here (fewer operations), grouped above (less memory)
+
+
+def is_transformed(t: torch.Tensor) -> bool:
+    """Whether ``t`` is wrapped by a ``torch.func`` transform (``vmap``, ``grad``): such values
+    must not enter a cache that outlives the transform."""
+    return torch._C._functorch.is_functorch_wrapped_tensor(t)
 
 
 def spec_from_arguments(
@@ -262,13 +268,18 @@ class ReuploadingPQC(nn.Module):
         microseconds), its dtype and device: optimiser steps, in-place edits (even through
         ``.data``, which bypasses version counters), hard target updates and functional parameter
         swaps (``TensorDict.to_module``, ``torch.func.functional_call``) can never leave it stale.
+        Values inside a ``torch.func`` transform (``vmap``, which the simulator does not support)
+        bypass it: a wrapped tensor left in the cache would break every later call.
         """
         theta = self.theta
+        plan = self._plan
+        if is_transformed(theta):
+            return sim.dense.dense_fixed_matrices(theta, t["monomials"], t["left"], t["ent"], t["post"],
+                                                  plan.variational_axes, plan.initial_block)
         key = (theta.dtype, theta.device, torch.is_inference_mode_enabled())
         cache = self._cache
         if cache is not None and cache[0] == key and torch.equal(cache[1], theta):
             return cache[2]
-        plan = self._plan
         mats = sim.dense.dense_fixed_matrices(theta, t["monomials"], t["left"], t["ent"], t["post"],
                                               plan.variational_axes, plan.initial_block)
         self._cache = (key, theta.detach().clone(), mats)

@@ -12,7 +12,7 @@ from torch import nn
 
 from qdrl_torchrl.models import simulator as sim
 from qdrl_torchrl.models.circuits import CircuitSpec
-from qdrl_torchrl.models.pqc import AUTO_DENSE_MAX_QUBITS, BACKENDS, METHODS, ReuploadingPQC
+from qdrl_torchrl.models.pqc import AUTO_DENSE_MAX_QUBITS, BACKENDS, METHODS, ReuploadingPQC, is_transformed
 from qdrl_torchrl.models.simulator.common import entangler_permutation, readout_matrix
 
 __all__ = ["StackedReuploadingPQC"]
@@ -250,13 +250,16 @@ class StackedReuploadingPQC(nn.Module):
         module's, the training path uses it too (online forwards of ``s`` and ``s'`` between two
         optimiser steps build them once)."""
         theta = self.theta
+        plan = self._plan
+        build = lambda: sim.dense.stacked_dense_fixed_matrices(  # noqa: E731
+            theta, t["monomials"], t["left"], t["ent"], t["post"], plan.variational_axes, plan.initial_block)
+        if is_transformed(theta):  # inside torch.func: never cache (see ReuploadingPQC)
+            return build()
         key = (theta.dtype, theta.device, torch.is_inference_mode_enabled())
         cache = self._cache
         if cache is not None and cache[0] == key and torch.equal(cache[1], theta):
             return cache[2]
-        plan = self._plan
-        mats = sim.dense.stacked_dense_fixed_matrices(theta, t["monomials"], t["left"], t["ent"],
-                                                      t["post"], plan.variational_axes, plan.initial_block)
+        mats = build()
         self._cache = (key, theta.detach().clone(), mats)
         return mats
 
