@@ -82,3 +82,12 @@ def test_the_own_env_example_needs_learning_to_solve():
 
     assert mean_return(lambda obs: 0) < threshold and mean_return(lambda obs: 1) < threshold
     assert mean_return(lambda obs: int(obs[1] > 0)) > threshold
+
+
+def test_the_papers_pqc3_cost_column_and_the_released_distribution_are_stated():
+    from qdrl_torchrl.analysis.paper_results import paper_wallclock
+
+    assert paper_wallclock("5x5", "pqc3", "L=26") == 994.0 and paper_wallclock("5x5", "pqc3", "L=8") == 361.0
+    paper = (REPO / "docs" / "PAPER.md").read_text()
+    assert "361 s to 994 s (PQC-3, 994 s at L=26)" in paper
+    assert '"across four layers"; the distribution\n  here is the released code\'s' in paper

@@ -180,6 +180,9 @@ WALLCLOCK_S_PER_1K: dict[tuple[str | None, str, str | None], float] = {
     (None, "nn", None): 25.0,
     ("5x5", "pqc1", "L=12"): 393.0,
     ("5x5", "pqc1", "L=39"): 1088.0,
+    # the PQC-3 column: 361-994 s, nearly linear in L, from its smallest size to L=26
+    ("5x5", "pqc3", "L=8"): 361.0,
+    ("5x5", "pqc3", "L=26"): 994.0,
     ("dynamic", "pqc1", "L=24"): 3600.0,  # "about one hour per 1,000 steps"
     ("dynamic", "pqc3", "L=16"): 3600.0,
 }
