@@ -123,6 +123,10 @@ class Config:
     progress: Any = MISSING                   # auto | true | false
     out_dir: str = MISSING
     run_dir: Optional[str] = MISSING
+    # K >= 1: seeds seed..seed+K-1 trained side by side in one process (training/lockstep.py);
+    # each writes the run directory of its seed. Only here (not in conf/): configs saved before
+    # it existed compose unchanged.
+    lockstep: int = 1
 
 
 ConfigStore.instance().store(name="schema", node=Config)
@@ -481,6 +485,10 @@ def _check_circuit_execution(c: Config) -> None:
         raise ConfigError(f"arch.gradient: expected exact with arch.noise; got {a.gradient!r}")
     if (a.shots is not None or a.gradient != "exact" or noisy) and a.backend != "fast":
         raise ConfigError(f"arch.backend: expected fast with shots, parameter_shift or noise; got {a.backend!r}")
+    if (a.shots is not None or a.gradient != "exact" or noisy) and c.lockstep != 1:
+        # a lockstep group stacks exact noise-free circuits: it would drop the shots and the noise
+        raise ConfigError(f"lockstep: expected 1 with arch.shots, arch.gradient=parameter_shift or arch.noise; "
+                          f"got {c.lockstep}")
 
 
 def check(c: Config) -> None:
@@ -499,6 +507,7 @@ def check(c: Config) -> None:
     _check_circuit_execution(c)
     if c.seed is not None and (not _is_int(c.seed) or not 0 <= c.seed < 2**31):
         raise ConfigError(f"seed={c.seed} is not allowed; expected null or an integer in 0..{2**31 - 1}")
+    _check_lockstep(c.lockstep, c.seed, c.run_dir)
     for key in ("max_iterations", "log_every", "checkpoint_every"):
         _positive(key, getattr(c, key))
     try:
@@ -516,6 +525,20 @@ def check(c: Config) -> None:
         raise ConfigError(f"progress={c.progress!r} is not allowed; expected auto, true or false")
     if c.env.kind == "gym":
         check_gym_env(c.env.gym_id)
+
+
+def _check_lockstep(lockstep, seed, run_dir) -> None:
+    """``lockstep=K``: the K seeds ``seed..seed+K-1``, each in its own run directory."""
+    if not _is_int(lockstep) or lockstep < 1:
+        raise ConfigError(f"lockstep={lockstep!r} is not allowed; expected an integer >= 1 (1: a single run)")
+    if lockstep > 1 and seed is None:
+        raise ConfigError(f"lockstep={lockstep} needs seed=N: the group trains the seeds N..N+{lockstep - 1}")
+    if lockstep > 1 and seed + lockstep > 2**31:
+        raise ConfigError(f"lockstep={lockstep} with seed={seed} reaches seed {seed + lockstep - 1}; expected "
+                          f"seed + lockstep <= {2**31}")
+    if lockstep > 1 and run_dir is not None:
+        raise ConfigError(f"lockstep={lockstep} writes one run directory per seed under out_dir; expected "
+                          f"run_dir=null (got run_dir={run_dir})")
 
 
 def check_gym_env(gym_id: str) -> None:

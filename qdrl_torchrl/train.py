@@ -12,6 +12,7 @@ Multirun sweeps: ``python -m qdrl_torchrl.train -m +sweep=static_3x3`` (see ``co
 from __future__ import annotations
 
 import os
+import dataclasses
 import secrets
 import shlex
 import sys
@@ -62,7 +63,7 @@ def prepare_run_dir(plan: RunPlan, resolved: dict) -> tuple[RunPlan, dict]:
     run_dir = Path(config.run_dir) if config.run_dir else None
     resolved = OmegaConf.create(resolved)
     if seed is None and run_dir is not None and (run_dir / run_files.CONFIG).is_file():
-        seed = OmegaConf.load(run_dir / run_files.CONFIG).seed  # resume an OS-seeded run
+        seed = run_files.read_config(run_dir / run_files.CONFIG).seed  # resume an OS-seeded run
     if seed is None and run_dir is None:
         prefix = run_files.run_name(config.env.name, plan.arch, plan.size, seed="")
         same = rd.same_config_runs(Path(config.out_dir), prefix, resolved, VOLATILE_KEYS)
@@ -73,7 +74,7 @@ def prepare_run_dir(plan: RunPlan, resolved: dict) -> tuple[RunPlan, dict]:
                               "to say which one to resume")
         if same:
             found = (incomplete or same)[0]
-            seed = OmegaConf.load(found / run_files.CONFIG).seed
+            seed = run_files.read_config(found / run_files.CONFIG).seed
             if incomplete:
                 print(f"resuming the incomplete run of this config: {found} (seed={seed}); "
                       "pass seed=N for a new run")
@@ -83,7 +84,7 @@ def prepare_run_dir(plan: RunPlan, resolved: dict) -> tuple[RunPlan, dict]:
     resolved.seed = seed
     saved = run_dir / run_files.CONFIG
     if saved.is_file():
-        diff = rd.config_diff(OmegaConf.load(saved), resolved, VOLATILE_KEYS)
+        diff = rd.config_diff(run_files.read_config(saved), resolved, VOLATILE_KEYS)
         if diff:
             raise ConfigError(f"run_dir={run_dir} holds a run with a different config "
                               f"(keys differ: {', '.join(diff)}); expected the same config or a new run_dir")
@@ -178,6 +179,8 @@ def run_plan(plan: RunPlan, resolved: dict) -> dict | None:
 
     check_resources(plan)
     torch.set_num_threads(plan.torch_threads)
+    if plan.config.lockstep > 1:
+        return run_group(plan, resolved)
     plan, resolved = prepare_run_dir(plan, resolved)
     run_dir, seed = plan.run_dir, plan.seed
     done = run_files.read_summary(run_dir)
@@ -211,6 +214,63 @@ def run_plan(plan: RunPlan, resolved: dict) -> dict | None:
         summary = write_summary(plan, result)
     print(done_line(plan, summary))
     return summary
+
+
+def run_group(plan: RunPlan, resolved: dict) -> list[dict]:
+    """Run (or resume, or skip) the lockstep group of ``plan`` (``lockstep=K seed=N``: the seeds
+    N..N+K-1, each in the run directory its single run would have); returns the members' summaries.
+
+    Complete members are skipped; the others train side by side (``training/lockstep.py``), each
+    writing its config, meta.json (naming its group), CSVs, checkpoint and summary."""
+    import contextlib
+
+    from qdrl_torchrl.training import run_files
+    from qdrl_torchrl.training.lockstep import train_group
+    from qdrl_torchrl.training.run_dir import RunLock
+    from qdrl_torchrl.training.signals import Interrupted
+
+    seeds = list(range(plan.seed, plan.seed + plan.config.lockstep))
+    members = []
+    for seed in seeds:
+        member = dataclasses.replace(plan, config=dataclasses.replace(plan.config, seed=seed))
+        members.append(prepare_run_dir(member, {**resolved, "seed": seed}))
+    summaries = {m.seed: run_files.read_summary(m.run_dir) for m, _ in members}
+    todo = [(m, r) for m, r in members if summaries[m.seed] is None]
+    for m, _ in members:
+        if summaries[m.seed] is not None:
+            print(f"complete already, skipped: {m.run_dir}")
+    if not todo:
+        return [summaries[s] for s in seeds]
+    command = job_command()
+    group = {"seeds": seeds, "training": [m.seed for m, _ in todo], "command": command}
+    with contextlib.ExitStack() as locks:
+        for m, saved in todo:
+            try:
+                m.run_dir.mkdir(parents=True, exist_ok=True)
+            except OSError as exc:
+                raise ConfigError(f"cannot create run_dir={m.run_dir} ({exc.strerror}); expected a writable "
+                                  "out_dir") from None
+            locks.enter_context(RunLock(m.run_dir))
+            if not (m.run_dir / run_files.CONFIG).is_file():
+                run_files.write_atomic(m.run_dir / run_files.CONFIG, OmegaConf.to_yaml(OmegaConf.create(saved)))
+            if not (m.run_dir / run_files.META).is_file():
+                meta = run_files.make_meta(m.seed, m.run_dir.name, m.eval_mode, command)
+                run_files.write_json(m.run_dir / run_files.META, {**meta, "lockstep": group})
+        print(f"lockstep group of {len(todo)} (seeds {', '.join(str(m.seed) for m, _ in todo)}): logs in "
+              f"{Path(plan.config.out_dir)}", flush=True)
+
+        def on_done(member: RunPlan, result: dict) -> None:
+            summaries[member.seed] = write_summary(member, result)
+            print(done_line(member, summaries[member.seed]), flush=True)
+
+        try:
+            train_group([m for m, _ in todo], command, on_done=on_done)
+        except Interrupted as stop:
+            where = (f"checkpoints at iteration {stop.iteration}" if stop.iteration is not None
+                     else "no checkpoint yet (still in the random warm-up)")
+            print(f"{stop}: {where}; resume with: {command}", file=sys.stderr, flush=True)
+            raise SystemExit(stop.exit_status) from stop
+    return [summaries[s] for s in seeds]
 
 
 def write_summary(plan: RunPlan, result: dict) -> dict:

@@ -30,8 +30,11 @@ def make_exploration_policy(actor: QValueActor, action_spec,
     return TensorDictSequential(actor, egreedy), egreedy
 
 
-def make_loss(actor: QValueActor, action_spec, *, gamma: float, loss: str = "huber") -> DQNLoss:
-    """Double-DQN loss, y = r + gamma (1 - terminated) Q_target(s', argmax_a Q_online(s', a))."""
+def make_loss(actor: QValueActor, action_spec, *, gamma: float, loss: str = "huber",
+              reduction: str = "mean") -> DQNLoss:
+    """Double-DQN loss, y = r + gamma (1 - terminated) Q_target(s', argmax_a Q_online(s', a)).
+
+    ``reduction="none"`` keeps one loss per sample (a lockstep group averages per member)."""
     if loss not in LOSS_FUNCTIONS:
         raise ValueError(f"unknown loss {loss!r}; expected one of {', '.join(LOSS_FUNCTIONS)}")
     loss_module = DQNLoss(
@@ -40,6 +43,7 @@ def make_loss(actor: QValueActor, action_spec, *, gamma: float, loss: str = "hub
         delay_value=True,
         double_dqn=True,
         action_space=action_spec,
+        reduction=reduction,
     )
     loss_module.make_value_estimator(ValueEstimators.TD0, gamma=gamma)
     return loss_module

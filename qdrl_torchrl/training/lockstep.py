@@ -1,0 +1,648 @@
+"""Seeds in lockstep: K double-DQN agents of one config, differing only by seed, in one process.
+
+Every member is the single run of its seed, computed side by side:
+
+==================  ==============================================================================
+part                how the K members share it
+==================  ==============================================================================
+env                 :class:`MemberEnvs`: one TorchRL env of batch ``[K]``, member ``k`` its own
+                    gymnasium env (own pybullet client), seeded with its seed; one ``Collector``
+Q-network           the members' parameters stacked on a leading axis (``StackedMLP``,
+                    ``StackedReuploadingPQC``): one batched call acts, learns and evaluates for all
+random streams      member ``k`` draws its warm-up actions, exploration and replay indices from its
+                    own ``torch.Generator``, started where the single run's global generator is
+                    after building its network: the same numbers as its single run
+replay              :class:`MemberReplay`: one storage with a member axis, ``[K, capacity]``,
+                    sampled with each member's generator (the single run's ``RandomSampler`` draw)
+loss                ``DQNLoss(double_dqn=True, reduction="none")``; the loss minimised is the sum
+                    over members of each member's mean loss, so member ``k``'s gradient is its
+                    single run's; Adam over the stacked parameters is elementwise (K Adams)
+target, epsilon     one ``HardUpdate`` and one schedule: every member is at the same iteration
+evaluation          members x episodes in one batched greedy rollout (:func:`evaluate_members`)
+run directories     member ``k`` writes the standard run directory of its seed (config, meta.json
+                    naming its group, CSVs, checkpoint, summary.json)
+==================  ==============================================================================
+
+The only difference from K single runs is the rounding of batched kernels. A solved member stops
+learning and writes its summary at once; the group ends when every member is done. Checkpoints
+are taken for all members at one iteration (mid-episode: the env snapshot replays the episode's
+actions), so a stopped group resumes bit-identical to one that was not stopped.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+from tensordict import TensorDict, TensorDictBase
+from tensordict.nn import TensorDictModuleBase
+from torchrl.data import Bounded, Categorical, Composite, Unbounded
+from torchrl.envs import EnvBase
+
+from qdrl_torchrl.models import make_qnet
+from qdrl_torchrl.models.stacked import StackedReuploadingPQC
+from qdrl_torchrl.models.stacked_mlp import StackedMLP
+from qdrl_torchrl.models.value_module import QuantumValueModule
+from qdrl_torchrl.plan import RunPlan
+from qdrl_torchrl.training import checkpoint as ckpt
+from qdrl_torchrl.training.components import make_actor, make_collector, make_loss, make_optimizer, make_target_updater
+from qdrl_torchrl.training.environments import ResetSnapshot, make_eval_env, make_gym_env
+from qdrl_torchrl.training.evaluation import EvalResult, Episodes, episode_seeds, eval_seed, play_episodes, result_of
+from qdrl_torchrl.training.loop import LINES_EVERY, Clock, LoopState, log_window, seed_everything, summary_of
+from qdrl_torchrl.training.schedule import epsilon_at
+from qdrl_torchrl.training.signals import Interrupted, StopRequest
+
+__all__ = ["MemberEnvs", "MemberReplay", "MemberPolicy", "Group", "train_group", "evaluate_members"]
+
+
+# --------------------------------------------------------------------------------------- the env
+
+
+class MemberEnvs(EnvBase):
+    """K gymnasium envs, one per member, as one TorchRL env of batch size ``[K]``.
+
+    Its tensordicts are those of the single run's env (``GymWrapper`` + ``RewardSum``) stacked:
+    ``observation [K, F]`` (float32), ``action [K]`` (categorical), ``reward``, ``done``,
+    ``terminated``, ``truncated`` and ``episode_reward`` ``[K, 1]`` (the running return, summed
+    in float32 as ``RewardSum`` does). A partial reset (``"_reset"``) resets only the members it
+    names. Member ``k`` is wrapped in a :class:`ResetSnapshot`, so a checkpoint can record its
+    episode in progress and :meth:`restore` can replay it.
+    """
+
+    def __init__(self, gym_envs: list, device: str = "cpu"):
+        n = len(gym_envs)
+        super().__init__(device=device, batch_size=[n])
+        self.members = [env if isinstance(env, ResetSnapshot) else ResetSnapshot(env) for env in gym_envs]
+        space = self.members[0].observation_space
+        n_features = int(space.shape[-1])
+        self.observation_spec = Composite(
+            observation=Bounded(low=torch.as_tensor(space.low).expand(n, n_features),
+                                high=torch.as_tensor(space.high).expand(n, n_features),
+                                shape=(n, n_features), dtype=torch.float32, device=device),
+            episode_reward=Unbounded(shape=(n, 1), dtype=torch.float32, device=device),
+            shape=(n,), device=device)
+        self.action_spec = Categorical(int(self.members[0].action_space.n), shape=(n,), device=device)
+        self.reward_spec = Unbounded(shape=(n, 1), dtype=torch.float32, device=device)
+        self.done_spec = Composite(
+            {key: Categorical(2, shape=(n, 1), dtype=torch.bool, device=device)
+             for key in ("done", "terminated", "truncated")}, shape=(n,), device=device)
+        self._obs_dtype = space.dtype
+        self._obs = torch.zeros(n, n_features)
+        self._returns = torch.zeros(n, 1)
+        self._held: set[int] = set()  # members restored mid-episode: their next reset keeps the episode
+
+    def seed_members(self, seeds: list[int]) -> None:
+        """Seed member ``k`` with ``seeds[k]`` as the single run's ``env.set_seed`` does: a reset
+        with that seed (the collector's first reset follows)."""
+        for env, seed in zip(self.members, seeds):
+            env.reset(seed=int(seed))
+
+    def restore(self, k: int, snapshot: dict) -> None:
+        """Put member ``k`` back into the episode ``snapshot`` recorded (``episode_snapshot()``):
+        reset as it was, then the recorded actions replayed, its return summed again."""
+        env = self.members[k]
+        env.restore_next_reset(snapshot)
+        obs, _ = env.reset()
+        ret = torch.zeros(1)
+        while env.replaying:
+            obs, reward, *_ = env.step(0)  # the recorded action is taken, whatever is given
+            ret = ret + torch.tensor([reward], dtype=torch.float32)
+        self._obs[k] = torch.as_tensor(np.asarray(obs, dtype=self._obs_dtype))
+        self._returns[k] = ret
+        self._held.add(k)
+
+    def _flags(self, n: int) -> dict:
+        return {key: torch.zeros(n, 1, dtype=torch.bool) for key in ("done", "terminated", "truncated")}
+
+    def _reset(self, tensordict: TensorDictBase | None = None, **kwargs) -> TensorDictBase:
+        mask = None if tensordict is None else tensordict.get("_reset", None)
+        which = range(len(self.members)) if mask is None else mask.reshape(-1).nonzero().reshape(-1).tolist()
+        for k in which:
+            if k in self._held:  # restored mid-episode: the collector's first reset keeps it
+                self._held.discard(k)
+                continue
+            obs, _ = self.members[k].reset()
+            self._obs[k] = torch.as_tensor(np.asarray(obs, dtype=self._obs_dtype))
+            self._returns[k] = 0.0
+        n = len(self.members)
+        return TensorDict({"observation": self._obs.clone(), "episode_reward": self._returns.clone(),
+                           **self._flags(n)}, batch_size=[n], device=self.device)
+
+    def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
+        actions = tensordict.get("action").reshape(-1).tolist()
+        n = len(self.members)
+        rewards = torch.zeros(n, 1)
+        flags = self._flags(n)
+        for k, (env, action) in enumerate(zip(self.members, actions)):
+            obs, reward, terminated, truncated, _ = env.step(int(action))
+            self._obs[k] = torch.as_tensor(np.asarray(obs, dtype=self._obs_dtype))
+            rewards[k, 0] = torch.tensor(reward, dtype=torch.float32)
+            flags["terminated"][k, 0], flags["truncated"][k, 0] = bool(terminated), bool(truncated)
+        flags["done"] = flags["terminated"] | flags["truncated"]
+        self._returns = self._returns + rewards
+        return TensorDict({"observation": self._obs.clone(), "reward": rewards,
+                           "episode_reward": self._returns.clone(), **flags}, batch_size=[n], device=self.device)
+
+    def _set_seed(self, seed: int | None) -> None:
+        raise RuntimeError("a MemberEnvs is seeded per member: seed_members(seeds)")
+
+    def close(self, **kwargs) -> None:
+        for env in self.members:
+            env.close()
+        super().close(**kwargs)
+
+
+# ------------------------------------------------------------------------------------- the policy
+
+
+class MemberPolicy(TensorDictModuleBase):
+    """Epsilon-greedy (or, in the warm-up, uniformly random) actions of K members, each drawn from
+    its member's generator exactly as the single run's ``EGreedyModule`` / ``RandomPolicy`` draw
+    them from the global one: ``rand(())`` then ``randint(n, ())`` per member and step (random:
+    ``randint(n, ())`` alone)."""
+
+    in_keys = ["observation"]
+    out_keys = ["action"]
+
+    def __init__(self, actor, n_actions: int, generators: list[torch.Generator]):
+        super().__init__()
+        self.actor, self.n_actions, self.generators = actor, n_actions, generators
+        # float32 like EGreedyModule's eps buffer: the comparison and the logged value are its
+        self.eps = torch.ones(())
+        self.random = True
+        self.armed = False  # draws only once the loop runs (a collector may probe its policy)
+
+    def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
+        n = self.n_actions
+        if self.random:
+            drawn = [torch.randint(n, (), generator=g) if self.armed else torch.zeros((), dtype=torch.long)
+                     for g in self.generators]
+            return tensordict.set("action", torch.stack(drawn))
+        self.actor(tensordict)
+        greedy = tensordict.get("action")
+        if self.armed:
+            chosen = []
+            for k, g in enumerate(self.generators):
+                explore = torch.rand((), generator=g) < self.eps
+                random_action = torch.randint(n, (), generator=g)
+                chosen.append(random_action if explore else greedy[k])
+            tensordict.set("action", torch.stack(chosen))
+        return tensordict
+
+
+# ------------------------------------------------------------------------------------- the replay
+
+
+class MemberReplay:
+    """The members' replay buffers as one storage ``[K, capacity]`` (all members store one
+    transition per step, so their lengths and write cursors are equal).
+
+    Member ``k`` samples ``randint(0, len, (batch_size,))`` from its generator: the draw of the
+    single run's uniform ``RandomSampler``. A plain, non-prioritised buffer, as the paper's.
+    """
+
+    def __init__(self, capacity: int, batch_size: int, generators: list[torch.Generator]):
+        self.capacity, self.batch_size, self.generators = capacity, batch_size, generators
+        self.store: TensorDictBase | None = None
+        self.cursor = 0
+        self.length = 0
+        self.write_count = 0
+
+    def extend(self, step: TensorDictBase) -> None:
+        """Add one transition per member (``step``: batch ``[K]``)."""
+        if self.store is None:
+            self.store = step.unsqueeze(1).expand(step.shape[0], self.capacity).clone()
+        # the keys of the first step stored (the warm-up's): later steps also carry the actor's
+        # action values, which the loss recomputes
+        self.store[:, self.cursor] = step.select(*self.store.keys(True, True))
+        self.cursor = (self.cursor + 1) % self.capacity
+        self.length = min(self.length + 1, self.capacity)
+        self.write_count += 1
+
+    def indices(self) -> torch.Tensor:
+        return torch.stack([torch.randint(0, self.length, (self.batch_size,), generator=g)
+                            for g in self.generators])
+
+    def sample(self) -> TensorDictBase:
+        """``[K, batch_size]``: member ``k``'s row drawn from its own transitions."""
+        index = self.indices()
+        rows = torch.arange(index.shape[0]).unsqueeze(1).expand_as(index)
+        return self.store[rows, index]
+
+    def member_state(self, k: int) -> dict:
+        return {"member_axis": {"store": self.store[k].clone() if self.store is not None else None,
+                                "cursor": self.cursor, "length": self.length, "write_count": self.write_count}}
+
+    def load_member_state(self, k: int, state: dict) -> None:
+        part = state.get("member_axis") if isinstance(state, dict) else None
+        if part is None:
+            raise ckpt.CheckpointError("the checkpoint's replay buffer is not a lockstep member's; expected a "
+                                       "checkpoint written by a lockstep group")
+        if self.store is None:
+            self.store = part["store"].unsqueeze(0).expand(len(self.generators), self.capacity).clone()
+        self.store[k] = part["store"]
+        self.cursor, self.length, self.write_count = part["cursor"], part["length"], part["write_count"]
+
+
+# ---------------------------------------------------------------------------------- the Q-network
+
+
+def stack_qnets(plan: RunPlan, nets: list) -> torch.nn.Module:
+    """The members' single Q-networks (``QuantumValueModule`` of an MLP or a PQC) as one stacked
+    ``QuantumValueModule``."""
+    singles = [net.module for net in nets]
+    stacked = StackedMLP.from_modules(singles) if plan.circuit is None else StackedReuploadingPQC.from_modules(singles)
+    return QuantumValueModule(stacked)
+
+
+def single_key(stacked_key: str) -> str:
+    """A stacked loss-module key under the single run's name (``weight_0`` -> ``0.weight``)."""
+    head, _, leaf = stacked_key.rpartition(".")
+    for kind in ("weight", "bias"):
+        if leaf.startswith(kind + "_") and leaf[len(kind) + 1:].isdigit():
+            return f"{head}.{leaf[len(kind) + 1:]}.{kind}"
+    return stacked_key
+
+
+@dataclass
+class Member:
+    """One member: its plan (seed, run dir), state, logger, generator and the single-run pieces
+    used to write and read its checkpoint in the single run's layout."""
+
+    plan: RunPlan
+    state: LoopState
+    logger: object
+    generator: torch.Generator
+    shadow_loss: torch.nn.Module
+    done: bool = False
+
+
+class Group:
+    """The K members' shared pieces (see the module's table)."""
+
+    def __init__(self, plans: list[RunPlan]):
+        first = plans[0]
+        cfg, world, algo = first.config, first.config.env, first.config.algo
+        self.plans = plans
+        gym_envs, nets, generators, shadows = [], [], [], []
+        for plan in plans:  # each member as its single run builds it, in the same order of draws
+            seed_everything(plan.seed)
+            gym_envs.append(make_gym_env(world.kind, world.gym_id, max_episode_steps=world.max_episode_steps,
+                                         progress_margin=world.progress_margin))
+            net, self.n_params = make_qnet(n_features=first.n_features, n_actions=first.n_actions,
+                                           **plan.qnet_arguments())
+            nets.append(net)
+            generator = torch.Generator()
+            generator.set_state(torch.get_rng_state())
+            # the single run's collector calls its epsilon-greedy policy once when it is built
+            # (rand, then randint): the same two draws here keep the streams aligned
+            torch.rand((), generator=generator)
+            torch.randint(first.n_actions, (), generator=generator)
+            generators.append(generator)
+        self.env = MemberEnvs(gym_envs, device=cfg.device)
+        for plan, net in zip(plans, nets):  # the single run's loss module, for the member's checkpoint
+            spec = _single_action_spec(first.n_actions, cfg.device)
+            shadows.append(make_loss(make_actor(_copy_net(net), spec), spec, gamma=algo.gamma, loss=algo.loss))
+        self.generators, self.shadows = generators, shadows
+        qnet = stack_qnets(first, nets).to(cfg.device)
+        # the single run's action spec: the actor's argmax and the loss's gather act on the last
+        # dim, whatever the leading (member, batch) dims
+        member_spec = _single_action_spec(first.n_actions, cfg.device)
+        self.actor = make_actor(qnet, member_spec)
+        self.policy = MemberPolicy(self.actor, first.n_actions, generators)
+        self.loss_module = make_loss(self.actor, member_spec, gamma=algo.gamma, loss=algo.loss, reduction="none")
+        self.target_updater = make_target_updater(self.loss_module, algo.target_update_every)
+        self.optimizer = make_optimizer(self.actor, dataclasses.asdict(algo.lr))
+        self.buffer = MemberReplay(algo.buffer_size, algo.batch_size, generators)
+
+    # -- the member's checkpoint in the single run's layout
+
+    def member_loss_state(self, k: int) -> dict:
+        """Member ``k``'s slice of the stacked loss module, under the single run's keys."""
+        out = {}
+        for key, value in self.loss_module.state_dict().items():
+            out[single_key(key)] = value[k].detach().clone() if _is_stacked(key) else value
+        return out
+
+    def load_member_loss_state(self, k: int, state: dict) -> None:
+        with torch.no_grad():
+            for key, value in self.loss_module.state_dict(keep_vars=True).items():
+                if _is_stacked(key):
+                    value[k].copy_(state[single_key(key)])
+
+    def member_optimizer_state(self, k: int) -> dict:
+        full = self.optimizer.state_dict()
+        state = {i: {name: (v[k].clone() if name != "step" else v.clone()) for name, v in s.items()}
+                 for i, s in full["state"].items()}
+        return {"state": state, "param_groups": full["param_groups"]}
+
+    def load_member_optimizer_state(self, k: int, saved: dict) -> None:
+        if not self.optimizer.state:  # built lazily by Adam: create it with one zero step
+            full = self.optimizer.state_dict()
+            params = [p for group in self.optimizer.param_groups for p in group["params"]]
+            full["state"] = {i: {name: (v.clone() if name == "step" else
+                                        torch.zeros_like(params[i]))
+                                 for name, v in saved["state"][i].items()} for i in range(len(params))}
+            self.optimizer.load_state_dict(full)
+        params = [p for group in self.optimizer.param_groups for p in group["params"]]
+        for i, p in enumerate(params):
+            for name, v in saved["state"][i].items():
+                target = self.optimizer.state[p][name]
+                if name == "step":
+                    target.copy_(v)
+                else:
+                    target[k].copy_(v)
+
+
+_STACKED_SUFFIXES = ("theta", "input_scale", "output_scale") + tuple(
+    f"{kind}_{i}" for kind in ("weight", "bias") for i in (0, 2, 4))
+
+
+def _is_stacked(key: str) -> bool:
+    return key.endswith(_STACKED_SUFFIXES) and "network_params" in key
+
+
+def _single_action_spec(n_actions: int, device) -> Categorical:
+    return Categorical(n_actions, shape=(), device=device)
+
+
+def _copy_net(net):
+    import copy
+
+    return copy.deepcopy(net)
+
+
+# ----------------------------------------------------------------------------------- evaluation
+
+
+@torch.no_grad()
+def evaluate_members(eval_envs: list, actor, *, n_episodes: int, max_steps: int, mode: str,
+                     seeds: list[int]) -> list[EvalResult]:
+    """Each member's greedy evaluation (``evaluation.evaluate``'s protocol), all members' episodes
+    in one batched rollout (``evaluation.play_episodes``): member ``k`` plays its
+    ``eval_envs[k]``'s episodes, env ``i`` seeded with ``episode_seeds(seeds[k], n)[i]``, and the
+    stacked actor picks every member's actions in one call per step."""
+    n_members, n = len(eval_envs), len(eval_envs[0].envs)
+    envs = [env for e in eval_envs for env in e.envs]
+    dtype = envs[0].observation_space.dtype
+
+    def act(running: list[int], obs: list) -> list[int]:
+        batch = torch.from_numpy(np.stack(obs).astype(dtype, copy=False)).reshape(n_members, n, -1)
+        chosen = actor(TensorDict({"observation": batch}, batch_size=[n_members, n]))["action"].reshape(-1)
+        return chosen[running].tolist()
+
+    seeds_all = [s for seed in seeds for s in episode_seeds(seed, n)]
+    episodes = play_episodes(envs, seeds_all, act, max_steps=max_steps)
+    out = []
+    for k in range(n_members):
+        part = slice(k * n, (k + 1) * n)
+        member = Episodes(*(getattr(episodes, f.name)[part] for f in dataclasses.fields(Episodes)))
+        out.append(result_of(member, n_episodes=n_episodes, mode=mode))
+    return out
+
+
+# ------------------------------------------------------------------------------------------ the loop
+
+
+def train_group(plans: list[RunPlan], command: str | None = None, on_done=None) -> list[dict]:
+    """Train the members ``plans`` (one config, their seeds and run dirs fixed) in lockstep,
+    resuming from their checkpoints if they all have one; ``on_done(plan, result)`` is called as
+    each member finishes (its summary). Returns the members' results (``loop.summary_of``)."""
+    from qdrl_torchrl.rundir import CHECKPOINT, ScalarLogger, add_to_meta, record_resume, truncate_scalars
+
+    first = plans[0]
+    cfg, world, algo, eps = first.config, first.config.env, first.config.algo, first.config.algo.eps
+    max_steps = world.max_episode_steps
+    group = Group(plans)
+    n_members = len(plans)
+    mode = first.eval_mode
+    n_eval_envs = 1 if mode == "single-deterministic" else cfg.eval.episodes
+    eval_envs = [make_eval_env(world.kind, world.gym_id, n_envs=n_eval_envs, max_episode_steps=max_steps,
+                               progress_margin=world.progress_margin, device=cfg.device) for _ in plans]
+    paths = [Path(plan.run_dir) / CHECKPOINT for plan in plans]
+    have = [p.is_file() for p in paths]
+    if any(have) and not all(have):
+        missing = [p.parent.name for p, h in zip(paths, have) if not h]
+        raise ckpt.CheckpointError(f"a lockstep group resumes all its members or none; no checkpoint in "
+                                   f"{', '.join(missing)}: delete the other members' checkpoints to start over")
+    resume = all(have)
+    members = []
+    trained_on = [ckpt.trained_on_of(Path(p.run_dir), _SpecView(first)) for p in plans]
+    for k, plan in enumerate(plans):
+        add_to_meta(Path(plan.run_dir), params=group.n_params)
+        state = LoopState()
+        if resume:
+            payload = ckpt.load_checked(paths[k], group.shadows[k], trained_on=trained_on[k])
+            group.load_member_loss_state(k, payload["loss_module"])
+            group.load_member_optimizer_state(k, payload["optimizer"])
+            group.buffer.load_member_state(k, payload["buffer"])
+            group.target_updater.counter = payload["target_updater_counter"]
+            group.generators[k].set_state(payload["rng"]["torch"])
+            group.env.restore(k, payload["env_snapshot"])
+            state = LoopState(**payload["loop"])
+            truncate_scalars(Path(plan.run_dir) / "scalars", state.iteration, payload["scalars"])
+            record_resume(Path(plan.run_dir), state.iteration, command)
+        members.append(Member(plan, state, ScalarLogger(Path(plan.run_dir), fresh=not resume),
+                              group.generators[k], group.shadows[k]))
+    if resume:
+        iterations = {m.state.iteration for m in members}
+        if len(iterations) != 1:
+            raise ckpt.CheckpointError(f"the members' checkpoints are at different iterations "
+                                       f"({sorted(iterations)}); expected one group checkpoint")
+        print(f"resuming the lockstep group of {n_members} from iteration {members[0].state.iteration}", flush=True)
+    else:
+        group.env.seed_members([plan.seed for plan in plans])
+    collector = make_collector(group.env, group.policy, init_random_frames=0,
+                               total_frames=n_members * (cfg.init_random_frames + cfg.max_iterations + 2))
+    frames = iter(collector)
+    group.policy.armed = True
+    # the group's clock and last checkpoint: every member's cost is the group's time
+    state0 = LoopState(elapsed_s=members[0].state.elapsed_s, cpu_s=members[0].state.cpu_s,
+                       last_checkpoint=members[0].state.last_checkpoint)
+    clock = Clock.going_on_from(state0)
+    stop = StopRequest()
+    results: list[dict | None] = [None] * n_members
+    line_every = max(1, round(LINES_EVERY * cfg.max_iterations))
+
+    def active() -> list[int]:
+        return [k for k, m in enumerate(members) if not m.done]
+
+    def run_eval(iteration: int) -> None:
+        t0 = time.perf_counter()
+        found = evaluate_members(eval_envs, group.actor, n_episodes=cfg.eval.episodes, max_steps=max_steps,
+                                 mode=mode, seeds=[eval_seed(p.seed, iteration) for p in plans])
+        seconds = time.perf_counter() - t0
+        for k in active():
+            m, result = members[k], found[k]
+            m.state.phase_s["eval"] += seconds / n_members
+            _record_eval(m, result, iteration, world.solved_threshold)
+
+    def save_all() -> None:
+        clock.stamp(state0)
+        for k in active():
+            m = members[k]
+            _copy_clock(state0, m.state)
+            m.state.last_checkpoint = m.state.iteration
+            _save_member(group, k, m, paths[k], trained_on[k])
+
+    def finish(k: int) -> None:
+        m = members[k]
+        clock.stamp(state0)
+        _copy_clock(state0, m.state)
+        _save_member(group, k, m, paths[k], trained_on[k])
+        m.done = True
+        results[k] = summary_of(m.state, m.plan.config, group.n_params, mode)
+        m.logger.close() if hasattr(m.logger, "close") else None
+        if on_done is not None:
+            on_done(m.plan, results[k])
+
+    try:
+        with stop:
+            if not resume:
+                for _ in range(cfg.init_random_frames):
+                    t0 = time.perf_counter()
+                    group.buffer.extend(next(frames).squeeze(1))
+                    _add_phase(members, "env", time.perf_counter() - t0)
+                    if stop.signum is not None:
+                        raise Interrupted(stop.signum, None)
+                run_eval(0)
+            group.policy.random = False
+            window_t0 = time.perf_counter()
+            while active():
+                iteration = members[active()[0]].state.iteration
+                t0 = time.perf_counter()
+                group.policy.eps.fill_(epsilon_at(iteration, start=eps.start, minimum=eps.min, factor=eps.factor,
+                                                  every=eps.every))
+                step = next(frames).squeeze(1)
+                group.buffer.extend(step)
+                t1 = time.perf_counter()
+                losses = _update(group, active())
+                t2 = time.perf_counter()
+                ended = step["next", "done"].reshape(-1).tolist()
+                for k in active():
+                    m = members[k]
+                    m.state.phase_s["env"] += (t1 - t0) / len(active())
+                    m.state.phase_s["learn"] += (t2 - t1) / len(active())
+                    m.state.window_loss.append(losses[k])
+                    m.state.iteration += 1
+                    if ended[k]:
+                        m.state.episodes += 1
+                        m.logger.log_scalar("train/episode_reward", float(step["next", "episode_reward"][k].sum()),
+                                            step=m.state.iteration)
+                iteration += 1
+                if iteration % cfg.eval.every == 0:
+                    run_eval(iteration)
+                now = None
+                for k in active():
+                    m = members[k]
+                    if iteration % cfg.log_every == 0 or m.state.solved or iteration == cfg.max_iterations:
+                        now = now or clock.stamp(state0)
+                        _copy_clock(state0, m.state)
+                        log_window(m.logger, m.state, float(group.policy.eps), seconds=now - window_t0)
+                        m.state.window_loss, m.state.window_it0 = [], iteration
+                if now is not None:
+                    window_t0 = now
+                for k in active():
+                    if members[k].state.solved or iteration >= cfg.max_iterations:
+                        finish(k)
+                if iteration % line_every == 0 or not active():
+                    print(f"lockstep group of {n_members}: iteration {iteration}/{cfg.max_iterations}, "
+                          f"{n_members - len(active())} done, eps {float(group.policy.eps):.3f}", file=sys.stderr,
+                          flush=True)
+                if not active():
+                    break
+                # one checkpoint for every member at one iteration, mid-episode or not (the env
+                # snapshot replays the episode in progress)
+                if iteration - state0.last_checkpoint >= cfg.checkpoint_every or stop.signum is not None:
+                    save_all()
+                    state0.last_checkpoint = iteration
+                    if stop.signum is not None:
+                        raise Interrupted(stop.signum, iteration)
+    finally:
+        collector.shutdown()
+        for e in eval_envs:
+            e.close()
+    return results
+
+
+class _SpecView:
+    """The two specs ``checkpoint.trained_on_of`` reads, of the plan's single env."""
+
+    def __init__(self, plan: RunPlan):
+        self.observation_spec = {"observation": torch.zeros(plan.n_features)}
+        self.action_spec = Categorical(plan.n_actions, shape=())
+
+
+def _record_eval(m: Member, result: EvalResult, iteration: int, threshold: float | None) -> None:
+    state = m.state
+    state.last_eval_reward = result.reward_mean
+    if result.reward_mean > state.best_eval_reward:
+        state.best_eval_reward, state.best_eval_iteration = result.reward_mean, iteration
+        state.best_eval_goals = result.goals
+    if threshold is not None and result.reward_mean > threshold and not state.solved:
+        state.solved, state.steps_to_solve = True, iteration
+    for name, value in (("reward_mean", result.reward_mean), ("reward_std", result.reward_std),
+                        ("goals", result.goals), ("episode_length_mean", result.length_mean)):
+        m.logger.log_scalar(f"eval/{name}", value, step=iteration)
+
+
+def _update(group: Group, active: list[int]) -> list[float]:
+    """One double-DQN step of every active member: the sum of their mean losses (so each member's
+    gradient is its single run's), Adam, the target update; each member's loss."""
+    batch = group.buffer.sample()
+    per_sample = group.loss_module(batch)["loss"]  # [K, batch]
+    per_member = per_sample.mean(-1)
+    mask = torch.zeros(len(group.plans), dtype=per_member.dtype)
+    mask[active] = 1.0
+    loss = (per_member * mask).sum()
+    group.optimizer.zero_grad(set_to_none=True)
+    loss.backward()
+    group.optimizer.step()
+    group.target_updater.step()
+    return per_member.detach().tolist()
+
+
+def _add_phase(members: list[Member], phase: str, seconds: float) -> None:
+    for m in members:
+        m.state.phase_s[phase] += seconds / len(members)
+
+
+def _copy_clock(source: LoopState, target: LoopState) -> None:
+    """A member's clocks are the group's: its cost is the group's time (members share one process)."""
+    target.elapsed_s, target.cpu_s = source.elapsed_s, source.cpu_s
+
+
+@contextlib.contextmanager
+def _global_rng_of(generator: torch.Generator):
+    """The global torch generator set to ``generator``'s state (the checkpoint records it as the
+    run's), restored afterwards."""
+    saved = torch.get_rng_state()
+    torch.set_rng_state(generator.get_state())
+    try:
+        yield
+    finally:
+        torch.set_rng_state(saved)
+
+
+def _save_member(group: Group, k: int, m: Member, path: Path, trained_on: dict) -> None:
+    group_state = group
+    m.shadow_loss.load_state_dict(group_state.member_loss_state(k))
+
+    class _Part:
+        def __init__(self, state):
+            self._state = state
+
+        def state_dict(self):
+            return self._state
+
+    with _global_rng_of(m.generator):
+        ckpt.save_checkpoint(path, loss_module=m.shadow_loss, optimizer=_Part(group.member_optimizer_state(k)),
+                             buffer=_Part(group.buffer.member_state(k)), target_updater=group.target_updater,
+                             loop_state=dict(m.state.__dict__),
+                             env_snapshot=group.env.members[k].episode_snapshot(), trained_on=trained_on)
