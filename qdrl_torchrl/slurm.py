@@ -31,7 +31,6 @@ from typing import Sequence
 
 from hydra.core.singleton import Singleton
 from hydra.core.utils import JobReturn, JobStatus, filter_overrides
-from hydra.errors import CompactHydraException
 from hydra_plugins.hydra_submitit_launcher import submitit_launcher
 from hydra_plugins.hydra_submitit_launcher.config import BaseQueueConf
 from omegaconf import OmegaConf
@@ -44,8 +43,11 @@ STATE_POLL_S = 60  # sacct at most once a minute (submitit's own polls space out
 RUN_LINE = re.compile(r"^run (\S+): logs in ")  # what qdrl_torchrl.train prints when a run starts
 
 
-class SweepFailed(CompactHydraException):
-    """Runs of a sweep did not complete; Hydra prints the message alone (one line per run)."""
+class SweepFailed(SystemExit):
+    """Runs of a sweep did not complete: the sweep exits 1 with the message, one line per run.
+
+    A ``SystemExit``, which Hydra lets through: it would print any other exception with a trace
+    or a line about ``HYDRA_FULL_ERROR`` after it; Python prints a ``SystemExit``'s text alone."""
 
 
 def register() -> None:

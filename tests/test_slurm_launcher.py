@@ -61,6 +61,7 @@ def test_a_sweep_with_a_cancelled_and_a_failed_run_fails_in_one_line_each_after_
     with pytest.raises(slurm.SweepFailed) as failed:
         launcher.launch(overrides, initial_job_idx=0)
     assert waited == [jobs]  # every job, before any result is read
+    assert isinstance(failed.value, SystemExit)  # the sweep exits 1 with these lines alone
     assert str(failed.value).splitlines() == [
         f"run 3x3-nn-16x16-seed1 did not complete (job 7_1 CANCELLED); log: {tmp_path}/7_1/7_1_0_log.err",
         f"run 3x3-nn-16x16-seed2 failed (RuntimeError: Job not requeued because: timed-out too many times.); "

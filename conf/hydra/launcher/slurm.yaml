@@ -18,8 +18,8 @@ _target_: hydra_plugins.qdrl_torchrl.SlurmLauncher
 partition: null          # your cluster's CPU partition
 timeout_min: 60
 # A stop costs at most one iteration and one evaluation (a 12-qubit PQC's: about 10 s on one
-# core) plus the checkpoint (under 0.1 s, 2.6 MB with a full 20,000-transition buffer); SLURM may
-# signal up to 60 s early, never late.
+# core) plus the checkpoint (under 0.1 s, 2.6 MB with a full 20,000-transition buffer); SLURM
+# signals up to 30-60 s early (it checks limits every 30 s), never late.
 signal_delay_s: 60
 max_num_timeout: 50      # time limits per run before its job fails (then: rerun the sweep)
 cpus_per_task: 1         # one torch thread per run; 12-qubit PQCs: more, with torch_threads=auto
