@@ -250,6 +250,51 @@ class MemberReplay:
         self.cursor, self.length, self.write_count = part["cursor"], part["length"], part["write_count"]
 
 
+# ----------------------------------------------------------------------------- circuit executions
+
+
+class MemberCounters:
+    """Each member's circuit executions and shots (``models.shots.ExecutionCounter``'s rules),
+    counted from the stacked circuit's forwards: every call counts member ``k``'s slice as its
+    single run's circuit would count it. Evaluation is counted from the episodes' lengths instead
+    (the batched rollout also feeds finished episodes to the circuit; the single run does not)."""
+
+    def __init__(self, stacked, n_members: int):
+        from qdrl_torchrl.models.shots import ExecutionCounter
+
+        self.stacked = stacked
+        self.counters = [ExecutionCounter() for _ in range(n_members)]
+        self.enabled = True
+        stacked.register_forward_pre_hook(self, with_kwargs=True)
+
+    def _member(self, k: int):
+        from types import SimpleNamespace
+
+        net = self.stacked
+        return SimpleNamespace(spec=net.spec, theta=net.theta[k], input_scale=net.input_scale[k])
+
+    def __call__(self, net, args, kwargs) -> None:
+        if not self.enabled:
+            return
+        obs = torch.as_tensor(args[0] if args else kwargs["observation"])
+        for k, counter in enumerate(self.counters):
+            counter(self._member(k), (obs[k],), {})
+
+    def count_probe(self) -> None:
+        """The one acting call the single run's collector makes when it is built."""
+        with torch.no_grad():
+            for k, counter in enumerate(self.counters):
+                counter(self._member(k), (torch.zeros(self.stacked.spec.n_features),), {})
+
+    def count_evaluation(self, k: int, executions: int) -> None:
+        c = self.counters[k].counts
+        for key in ("executions_eval", "executions_total", "executions_total_parameter_shift"):
+            c[key] += executions
+
+    def counts(self, k: int) -> dict:
+        return dict(self.counters[k].counts)
+
+
 # ---------------------------------------------------------------------------------- the Q-network
 
 
@@ -320,6 +365,10 @@ class Group:
         self.target_updater = make_target_updater(self.loss_module, algo.target_update_every)
         self.optimizer = make_optimizer(self.actor, dataclasses.asdict(algo.lr))
         self.buffer = MemberReplay(algo.buffer_size, algo.batch_size, generators)
+        self.counters = None if first.circuit is None else MemberCounters(qnet.module, len(plans))
+
+    def circuit_counts(self, k: int) -> dict | None:
+        return None if self.counters is None else self.counters.counts(k)
 
     # -- the member's checkpoint in the single run's layout
 
@@ -382,9 +431,8 @@ def _copy_net(net):
 
 
 @torch.no_grad()
-def evaluate_members(eval_envs: list, actor, *, n_episodes: int, max_steps: int, mode: str,
-                     seeds: list[int]) -> list[EvalResult]:
-    """Each member's greedy evaluation (``evaluation.evaluate``'s protocol), all members' episodes
+def member_episodes(eval_envs: list, actor, *, max_steps: int, seeds: list[int]) -> list[Episodes]:
+    """Each member's greedy episodes (``evaluation.run_episodes``' protocol), all members' episodes
     in one batched rollout (``evaluation.play_episodes``): member ``k`` plays its
     ``eval_envs[k]``'s episodes, env ``i`` seeded with ``episode_seeds(seeds[k], n)[i]``, and the
     stacked actor picks every member's actions in one call per step."""
@@ -399,12 +447,25 @@ def evaluate_members(eval_envs: list, actor, *, n_episodes: int, max_steps: int,
 
     seeds_all = [s for seed in seeds for s in episode_seeds(seed, n)]
     episodes = play_episodes(envs, seeds_all, act, max_steps=max_steps)
-    out = []
-    for k in range(n_members):
-        part = slice(k * n, (k + 1) * n)
-        member = Episodes(*(getattr(episodes, f.name)[part] for f in dataclasses.fields(Episodes)))
-        out.append(result_of(member, n_episodes=n_episodes, mode=mode))
-    return out
+    return [Episodes(*(getattr(episodes, f.name)[k * n:(k + 1) * n] for f in dataclasses.fields(Episodes)))
+            for k in range(n_members)]
+
+
+def evaluate_members(eval_envs: list, actor, *, n_episodes: int, max_steps: int, mode: str,
+                     seeds: list[int]) -> list[tuple[EvalResult, int]]:
+    """Each member's greedy evaluation (``evaluation.evaluate``) and its number of greedy steps."""
+    return [(result_of(e, n_episodes=n_episodes, mode=mode), int(e.lengths.sum()))
+            for e in member_episodes(eval_envs, actor, max_steps=max_steps, seeds=seeds)]
+
+
+def deterministic_members(eval_envs: list, actor, *, max_steps: int, seeds: list[int]) -> tuple[list[bool], list[int]]:
+    """``evaluation.check_deterministic`` for every member (two episodes from two resets are the
+    same), and each member's greedy steps."""
+    first = member_episodes(eval_envs, actor, max_steps=max_steps, seeds=seeds)
+    second = member_episodes(eval_envs, actor, max_steps=max_steps, seeds=[s + 1 for s in seeds])
+    same = [bool(torch.equal(a.returns, b.returns) and torch.equal(a.actions, b.actions))
+            for a, b in zip(first, second)]
+    return same, [int(a.lengths.sum() + b.lengths.sum()) for a, b in zip(first, second)]
 
 
 # ------------------------------------------------------------------------------------------ the loop
@@ -462,6 +523,8 @@ def train_group(plans: list[RunPlan], command: str | None = None, on_done=None) 
                                total_frames=n_members * (cfg.init_random_frames + cfg.max_iterations + 2))
     frames = iter(collector)
     group.policy.armed = True
+    if group.counters is not None:
+        group.counters.count_probe()
     # the group's clock and last checkpoint: every member's cost is the group's time
     state0 = LoopState(elapsed_s=members[0].state.elapsed_s, cpu_s=members[0].state.cpu_s,
                        last_checkpoint=members[0].state.last_checkpoint)
@@ -475,13 +538,32 @@ def train_group(plans: list[RunPlan], command: str | None = None, on_done=None) 
 
     def run_eval(iteration: int) -> None:
         t0 = time.perf_counter()
+        if group.counters is not None:
+            group.counters.enabled = False
         found = evaluate_members(eval_envs, group.actor, n_episodes=cfg.eval.episodes, max_steps=max_steps,
                                  mode=mode, seeds=[eval_seed(p.seed, iteration) for p in plans])
         seconds = time.perf_counter() - t0
         for k in active():
-            m, result = members[k], found[k]
-            m.state.phase_s["eval"] += seconds / n_members
+            m, (result, executions) = members[k], found[k]
+            m.state.phase_s["eval"] += seconds / len(active())
+            if group.counters is not None:
+                group.counters.count_evaluation(k, executions)
             _record_eval(m, result, iteration, world.solved_threshold)
+        if group.counters is not None:
+            group.counters.enabled = True
+
+    def check_deterministic(iteration: int) -> None:
+        if group.counters is not None:
+            group.counters.enabled = False
+        same, executions = deterministic_members(eval_envs, group.actor, max_steps=max_steps,
+                                                 seeds=[eval_seed(p.seed, iteration) for p in plans])
+        if group.counters is not None:
+            group.counters.enabled = True
+            for k in active():
+                group.counters.count_evaluation(k, executions[k])
+        if not all(same):
+            raise RuntimeError("two greedy evaluation episodes from two resets differ: the env is not "
+                               "deterministic, so evaluating one episode for ten would be wrong")
 
     def save_all() -> None:
         clock.stamp(state0)
@@ -497,7 +579,7 @@ def train_group(plans: list[RunPlan], command: str | None = None, on_done=None) 
         _copy_clock(state0, m.state)
         _save_member(group, k, m, paths[k], trained_on[k])
         m.done = True
-        results[k] = summary_of(m.state, m.plan.config, group.n_params, mode)
+        results[k] = summary_of(m.state, m.plan.config, group.n_params, mode, circuit=group.circuit_counts(k))
         m.logger.close() if hasattr(m.logger, "close") else None
         if on_done is not None:
             on_done(m.plan, results[k])
@@ -512,6 +594,8 @@ def train_group(plans: list[RunPlan], command: str | None = None, on_done=None) 
                     if stop.signum is not None:
                         raise Interrupted(stop.signum, None)
                 run_eval(0)
+                if mode == "single-deterministic":
+                    check_deterministic(0)
             group.policy.random = False
             window_t0 = time.perf_counter()
             while active():
@@ -544,7 +628,8 @@ def train_group(plans: list[RunPlan], command: str | None = None, on_done=None) 
                     if iteration % cfg.log_every == 0 or m.state.solved or iteration == cfg.max_iterations:
                         now = now or clock.stamp(state0)
                         _copy_clock(state0, m.state)
-                        log_window(m.logger, m.state, float(group.policy.eps), seconds=now - window_t0)
+                        log_window(m.logger, m.state, float(group.policy.eps), seconds=now - window_t0,
+                                   circuit=group.circuit_counts(k))
                         m.state.window_loss, m.state.window_it0 = [], iteration
                 if now is not None:
                     window_t0 = now
