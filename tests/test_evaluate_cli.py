@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from hydra import compose, initialize_config_dir
 
-from conftest import run_module
+from support import run_module
 from qdrl_torchrl.config import CONF_DIR
 from qdrl_torchrl.train import run
 

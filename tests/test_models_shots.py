@@ -6,6 +6,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import random
+import zlib
 
 import pytest
 import torch
@@ -51,7 +52,7 @@ SPECS = [get_circuit(name, n_qubits=3, n_layers=3, n_features=3, n_actions=3) fo
     random_spec(seed, q) for seed, q in ((1, 3), (2, 4), (3, 2))]
 
 
-@pytest.mark.parametrize("spec", SPECS, ids=lambda s: f"{s.name}-{s.n_qubits}q-{hash(s) % 1000}")
+@pytest.mark.parametrize("spec", SPECS, ids=lambda s: f"{s.name}-{s.n_qubits}q-{zlib.crc32(repr(s).encode()) % 1000}")
 def test_statevector_simulator_matches_exact_simulator_with_per_circuit_angles(spec):
     torch.manual_seed(0)
     nets = [double(ReuploadingPQC(spec)) for _ in range(3)]  # three circuits, three parameter sets

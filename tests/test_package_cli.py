@@ -7,7 +7,7 @@ import re
 
 import pytest
 
-from conftest import run_module
+from support import run_module
 
 NOISE = ("pybullet build time", "[torchrl][INFO]", "\x1b[")
 

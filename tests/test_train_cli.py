@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-from conftest import REPO, run_module
+from support import REPO, run_module
 
 BAD_INPUT = [
     (["arch=foo"], "unknown arch 'foo'; expected one of nn, pqc, pqc1, pqc3"),

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from conftest import REPO
+from support import REPO
 
 TINY = ["max_iterations=300", "init_random_frames=100", "progress=false", "seed=0"]
 

@@ -11,7 +11,7 @@ import pytest
 import torch
 from hydra import compose, initialize_config_dir
 
-from conftest import run_module
+from support import run_module
 from qdrl_torchrl.config import CONF_DIR
 from qdrl_torchrl.train import run
 from qdrl_torchrl.training import checkpoint as ckpt

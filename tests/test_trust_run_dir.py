@@ -13,7 +13,7 @@ import pytest
 import torch
 from hydra import compose, initialize_config_dir
 
-from conftest import REPO, run_module
+from support import REPO, run_module
 from qdrl_torchrl.config import CONF_DIR, ConfigError
 from qdrl_torchrl.train import run
 
