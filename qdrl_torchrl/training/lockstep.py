@@ -236,7 +236,8 @@ class MemberReplay:
         return self.store[rows, index]
 
     def member_state(self, k: int) -> dict:
-        return {"member_axis": {"store": self.store[k].clone() if self.store is not None else None,
+        # plain nested dicts of tensors: a checkpoint is loaded with weights_only
+        return {"member_axis": {"store": self.store[k].to_dict() if self.store is not None else None,
                                 "cursor": self.cursor, "length": self.length, "write_count": self.write_count}}
 
     def load_member_state(self, k: int, state: dict) -> None:
@@ -244,9 +245,10 @@ class MemberReplay:
         if part is None:
             raise ckpt.CheckpointError("the checkpoint's replay buffer is not a lockstep member's; expected a "
                                        "checkpoint written by a lockstep group")
+        store = TensorDict(part["store"], batch_size=[self.capacity])
         if self.store is None:
-            self.store = part["store"].unsqueeze(0).expand(len(self.generators), self.capacity).clone()
-        self.store[k] = part["store"]
+            self.store = store.unsqueeze(0).expand(len(self.generators), self.capacity).clone()
+        self.store[k] = store
         self.cursor, self.length, self.write_count = part["cursor"], part["length"], part["write_count"]
 
 
