@@ -153,8 +153,10 @@ class MemberEnvs(EnvBase):
         raise RuntimeError("a MemberEnvs is seeded per member: seed_members(seeds)")
 
     def close(self, **kwargs) -> None:
-        for env in self.members:
-            env.close()
+        if not getattr(self, "_members_closed", False):
+            self._members_closed = True
+            for env in self.members:
+                env.close()
         super().close(**kwargs)
 
 
@@ -473,10 +475,22 @@ def deterministic_members(eval_envs: list, actor, *, max_steps: int, seeds: list
 # ------------------------------------------------------------------------------------------ the loop
 
 
-def train_group(plans: list[RunPlan], command: str | None = None, on_done=None) -> list[dict]:
+COMPACT_WHEN = 0.5  # the group goes on without its finished members once at most half are left
+
+
+class _Compact(Exception):
+    """The active members, checkpointed, go on as a smaller group (see ``train_group``)."""
+
+
+def train_group(plans: list[RunPlan], command: str | None = None, on_done=None, *,
+                compacted: bool = False) -> list[dict]:
     """Train the members ``plans`` (one config, their seeds and run dirs fixed) in lockstep,
     resuming from their checkpoints if they all have one; ``on_done(plan, result)`` is called as
-    each member finishes (its summary). Returns the members' results (``loop.summary_of``)."""
+    each member finishes (its summary). Returns the members' results (``loop.summary_of``).
+
+    Finished members stop learning; once at most half the members of a group of 4 or more are
+    left, those left are checkpointed and go on as a group of their own (the resume is exact, so
+    this changes only the cost: a group no longer steps members that are done)."""
     from qdrl_torchrl.rundir import CHECKPOINT, ScalarLogger, add_to_meta, record_resume, truncate_scalars
 
     first = plans[0]
@@ -510,7 +524,8 @@ def train_group(plans: list[RunPlan], command: str | None = None, on_done=None) 
             group.env.restore(k, payload["env_snapshot"])
             state = LoopState(**payload["loop"])
             truncate_scalars(Path(plan.run_dir) / "scalars", state.iteration, payload["scalars"])
-            record_resume(Path(plan.run_dir), state.iteration, command)
+            if not compacted:
+                record_resume(Path(plan.run_dir), state.iteration, command)
         members.append(Member(plan, state, ScalarLogger(Path(plan.run_dir), fresh=not resume),
                               group.generators[k], group.shadows[k]))
     if resume:
@@ -518,7 +533,8 @@ def train_group(plans: list[RunPlan], command: str | None = None, on_done=None) 
         if len(iterations) != 1:
             raise ckpt.CheckpointError(f"the members' checkpoints are at different iterations "
                                        f"({sorted(iterations)}); expected one group checkpoint")
-        print(f"resuming the lockstep group of {n_members} from iteration {members[0].state.iteration}", flush=True)
+        print(f"{'going on with' if compacted else 'resuming'} the lockstep group of {n_members} from iteration "
+              f"{members[0].state.iteration}", flush=True)
     else:
         group.env.seed_members([plan.seed for plan in plans])
     collector = make_collector(group.env, group.policy, init_random_frames=0,
@@ -644,6 +660,9 @@ def train_group(plans: list[RunPlan], command: str | None = None, on_done=None) 
                           flush=True)
                 if not active():
                     break
+                if n_members >= 4 and len(active()) <= COMPACT_WHEN * n_members:
+                    save_all()
+                    raise _Compact()
                 # one checkpoint for every member at one iteration, mid-episode or not (the env
                 # snapshot replays the episode in progress)
                 if iteration - state0.last_checkpoint >= cfg.checkpoint_every or stop.signum is not None:
@@ -651,8 +670,16 @@ def train_group(plans: list[RunPlan], command: str | None = None, on_done=None) 
                     state0.last_checkpoint = iteration
                     if stop.signum is not None:
                         raise Interrupted(stop.signum, iteration)
+    except _Compact:
+        left = active()
+        for m in members:
+            m.logger.close() if hasattr(m.logger, "close") else None
+        rest = train_group([plans[k] for k in left], command, on_done, compacted=True)
+        for k, result in zip(left, rest):
+            results[k] = result
     finally:
         collector.shutdown()
+        group.env.close()
         for e in eval_envs:
             e.close()
     return results
