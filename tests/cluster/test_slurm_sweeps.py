@@ -26,8 +26,9 @@ TINY = ["env=3x3", "+model=nn-16x16", "init_random_frames=100", "eval.every=100"
 A_ITERATIONS = 2000  # (a) and (b): a few tens of seconds per run
 # (c): one-minute jobs with signal_delay_s=5 get SIGUSR2 25-55 s after they start (SLURM checks
 # limits every 30 s and signals at the last check before limit - delay), so a job trains at most
-# about 50 s; a run of 110 s of training needs 3 jobs, at least 2 requeues, at the speed (a) saw
-C_TRAINING_S = 110
+# about 50 s; a run of 130 s of training needs 3 jobs, at least 2 requeues, at the speed (a) saw
+# (and still if the machine runs it up to 30 % faster)
+C_TRAINING_S = 130
 C_SIGNAL_DELAY_S = 5
 
 
