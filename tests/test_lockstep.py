@@ -195,3 +195,25 @@ def test_a_group_stopped_mid_run_resumes_to_the_csvs_of_one_not_stopped(tmp_path
         _assert_same_scalars(tmp_path / "whole" / name, tmp_path / "stopped" / name)
         meta = json.loads((tmp_path / "stopped" / name / "meta.json").read_text())
         assert len(meta["resumes"]) == 1
+
+
+@pytest.mark.slow
+def test_a_group_that_goes_on_without_its_finished_members_gives_the_same_csvs(tmp_path, monkeypatch, capsys):
+    import qdrl_torchrl.training.lockstep as lockstep
+
+    # seeds 0-3 pass -2.8 at iterations 0, 100, 200 and 100: after 100 one member goes on alone
+    model = [*MODELS["nn"], "env.solved_threshold=-2.8", "max_iterations=300"]
+    runs = {}
+    for name, compact in (("compacted", 0.5), ("whole", 0.0)):
+        monkeypatch.setattr(lockstep, "COMPACT_WHEN", compact)
+        plans = _plans([0, 1, 2, 3], tmp_path / name, *model)
+        for plan in plans:
+            plan.run_dir.mkdir(parents=True)
+            (plan.run_dir / "config.yaml").write_text("seed: %d\n" % plan.seed)
+            (plan.run_dir / "meta.json").write_text("{}")
+        runs[name] = [r["steps_to_solve"] if r["solved"] else None for r in lockstep.train_group(plans)]
+        printed = capsys.readouterr().out
+        assert ("going on with the lockstep group" in printed) == (compact > 0), (runs, printed)
+    assert runs["compacted"] == runs["whole"]
+    for s in range(4):
+        _assert_same_scalars(tmp_path / "whole" / f"s{s}", tmp_path / "compacted" / f"s{s}")
