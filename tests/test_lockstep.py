@@ -217,3 +217,20 @@ def test_a_group_that_goes_on_without_its_finished_members_gives_the_same_csvs(t
     assert runs["compacted"] == runs["whole"]
     for s in range(4):
         _assert_same_scalars(tmp_path / "whole" / f"s{s}", tmp_path / "compacted" / f"s{s}")
+
+
+@pytest.mark.parametrize("world", ["3x3", "4x4", "5x5"])
+def test_the_scaling_sweeps_train_table_scalings_configurations_as_two_groups_of_ten(world):
+    from qdrl_torchrl.analysis.paper_results import SCALING_CONFIGS
+
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        cfg = compose("config", overrides=[f"+sweep=scaling_{world}"], return_hydra_config=True)
+    params = cfg.hydra.sweeper.params
+    labels = []
+    for model in params["+model"].split(","):
+        arch, size = model.split("-")
+        labels.append((arch, f"({size.replace('x', ';')})" if arch == "nn" else f"L={size[1:]}"))
+    assert sorted(labels) == sorted(SCALING_CONFIGS)
+    seeds = sorted(s + k for s in map(int, str(params.seed).split(",")) for k in range(cfg.lockstep))
+    assert seeds == list(range(20))
+    assert cfg.env.name == world
