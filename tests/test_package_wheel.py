@@ -61,3 +61,51 @@ def test_train_composes_from_the_unpacked_wheel_in_another_directory(wheel, tmp_
     assert proc.returncode == 0, proc.stderr
     assert "name: nn" in proc.stdout and "name: 3x3" in proc.stdout
     assert not list(work.iterdir())  # composing writes nothing
+
+
+OWN_CIRCUIT = """\
+# a user's own ansatz, kept outside the package
+name: my_ring_yz
+encoding: y
+features: qubit
+variational: yz
+entangler: ring
+entangler_gate: cz
+"""
+
+CHECK_OWN_RUN = """\
+import sys, torch
+import qdrl_torchrl
+from qdrl_torchrl.models.pennylane_backend import to_pennylane_qnode
+run = qdrl_torchrl.load_run(sys.argv[1])
+assert qdrl_torchrl.__file__.startswith(sys.argv[2]), qdrl_torchrl.__file__
+assert run.circuit.name == "my_ring_yz" and run.circuit.n_layers == 3, run.circuit
+x = torch.rand(4, 3, generator=torch.Generator().manual_seed(1)) * 2 - 1
+qnode = to_pennylane_qnode(run.qnet)
+reference = torch.stack([torch.as_tensor(qnode(xi.double().numpy()), dtype=torch.float64).reshape(-1) for xi in x])
+assert torch.allclose(run.expectations(x).double(), reference, atol=1e-5), (run.expectations(x), reference)
+print("ok", run.summary.iterations)
+"""
+
+
+def test_a_users_own_circuit_trains_from_the_wheel_and_loads_as_its_pennylane_circuit(wheel, tmp_path):
+    pytest.importorskip("pennylane")
+    site = tmp_path / "site"
+    zipfile.ZipFile(wheel).extractall(site)
+    own = tmp_path / "home" / "my_circuits"
+    (own / "circuit").mkdir(parents=True)
+    (own / "circuit" / "my_ring_yz.yaml").write_text(OWN_CIRCUIT)
+    work = tmp_path / "elsewhere"
+    work.mkdir()
+    env = {**os.environ, "PYTHONPATH": str(site)}
+    proc = subprocess.run([sys.executable, "-m", "qdrl_torchrl.train", "--config-dir", str(own), "arch=pqc",
+                           "circuit=my_ring_yz", "layers=3", "env=3x3", "seed=2", "max_iterations=100",
+                           "init_random_frames=64", "progress=false", "out_dir=runs"],
+                          capture_output=True, text=True, cwd=work, env=env)
+    assert proc.returncode == 0, proc.stderr
+    run_dir = work / "runs" / "3x3-my_ring_yz-L3-seed2"
+    assert (run_dir / "summary.json").is_file(), proc.stdout
+    check = subprocess.run([sys.executable, "-c", CHECK_OWN_RUN, str(run_dir), str(site)],
+                           capture_output=True, text=True, cwd=work, env=env)
+    assert check.returncode == 0, check.stderr
+    assert check.stdout.split() == ["ok", "100"]
