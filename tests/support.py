@@ -18,3 +18,45 @@ def run_module(module: str, *args: str, cwd: Path, timeout: float = 600, env_ext
     env = {**os.environ, "PYTHONUNBUFFERED": "1", **(env_extra or {})}
     return subprocess.run([sys.executable, "-m", module, *args], cwd=cwd, env=env,
                           capture_output=True, text=True, timeout=timeout)
+
+
+class Completed:
+    """What a finished command gave: its exit status and its output (``subprocess.CompletedProcess``'s names)."""
+
+    def __init__(self, returncode: int, stdout: str, stderr: str):
+        self.returncode, self.stdout, self.stderr = returncode, stdout, stderr
+
+
+def run_in_process(module: str, *args: str, cwd: Path, monkeypatch, capfd) -> Completed:
+    """``python -m module args...`` in this process (no interpreter start, no imports): the exit
+    status and everything written to the file descriptors 1 and 2 (``capfd``), with each warning
+    the command raised as a line of stderr, as a fresh interpreter would print it (Python hides
+    DeprecationWarnings outside ``__main__``, so those are left out here too). For the checks of
+    what a command refuses; the tests that need the real process (signals, locks, import-time
+    output, ``--help``) keep ``run_module``."""
+    import importlib
+    import warnings
+
+    entry = importlib.import_module(module)
+    monkeypatch.chdir(cwd)
+    monkeypatch.setattr(sys, "argv", [module, *args])
+    if hasattr(entry, "quiet_torchrl"):
+        # TorchRL's log handler keeps the stream of the test that imported it: leave its format alone
+        monkeypatch.setattr(entry, "quiet_torchrl", lambda: None)
+    capfd.readouterr()
+    with warnings.catch_warnings(record=True) as raised:
+        warnings.simplefilter("always")
+        for hidden in (DeprecationWarning, PendingDeprecationWarning, ImportWarning, ResourceWarning):
+            warnings.simplefilter("ignore", hidden)
+        try:
+            entry.main(list(args)) if module != "qdrl_torchrl.train" else entry.main()
+            status = 0
+        except SystemExit as exc:
+            status = exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 1)
+            if isinstance(exc.code, str):
+                print(exc.code, file=sys.stderr)
+    sys.stdout.flush()
+    sys.stderr.flush()
+    out, err = capfd.readouterr()
+    err += "".join(f"{w.filename}:{w.lineno}: {w.category.__name__}: {w.message}\n" for w in raised)
+    return Completed(status, out, err)

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-from support import REPO, run_module
+from support import REPO, run_in_process, run_module
 
 BAD_INPUT = [
     (["arch=foo"], "unknown arch 'foo'; expected one of nn, pqc, pqc1, pqc3"),
@@ -35,7 +35,21 @@ BAD_INPUT = [
 
 
 @pytest.mark.parametrize("args,message", BAD_INPUT)
-def test_bad_input_is_one_line_exit_2_and_leaves_no_run_dir(tmp_path, args, message):
+def test_bad_input_is_one_line_exit_2_and_leaves_no_run_dir(tmp_path, monkeypatch, capfd, args, message):
+    """In this process (``train.main`` with its argv); the real command line: the test below."""
+    out = tmp_path / "runs"
+    proc = run_in_process("qdrl_torchrl.train", *args, f"out_dir={out}", cwd=tmp_path, monkeypatch=monkeypatch,
+                          capfd=capfd)
+    assert proc.returncode == 2, proc.stderr
+    errors = [ln for ln in proc.stderr.splitlines() if ln.strip()]
+    assert errors == [errors[-1]] and errors[-1].startswith("error: "), proc.stderr
+    assert message in errors[-1]
+    assert not out.exists()
+
+
+@pytest.mark.parametrize("args,message", [BAD_INPUT[0], BAD_INPUT[12]])
+def test_bad_input_from_the_real_command_line_is_one_line(tmp_path, args, message):
+    """A process of its own: nothing else on stderr (no import-time banner or warning)."""
     out = tmp_path / "runs"
     proc = run_module("qdrl_torchrl.train", *args, f"out_dir={out}", cwd=tmp_path, timeout=120)
     assert proc.returncode == 2, proc.stderr

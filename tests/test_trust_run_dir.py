@@ -13,7 +13,7 @@ import pytest
 import torch
 from hydra import compose, initialize_config_dir
 
-from support import REPO, run_module
+from support import REPO, run_in_process, run_module
 from qdrl_torchrl.config import CONF_DIR, ConfigError
 from qdrl_torchrl.train import run
 
@@ -71,32 +71,38 @@ if torch.version.cuda is None:  # the CPU build of torch
 
 
 @pytest.mark.parametrize("args,message", FAULTS)
-def test_faults_before_the_run_dir_exists(tmp_path, args, message):
+def test_faults_before_the_run_dir_exists(tmp_path, monkeypatch, capfd, args, message):
+    """In this process (``train.main`` with its argv); the real command line: device=tpu below."""
     out = tmp_path / "runs"
     out_arg = [] if any(a.startswith("out_dir=") for a in args) else [f"out_dir={out}"]
-    proc = run_module("qdrl_torchrl.train", *args, *out_arg, "max_iterations=5", cwd=tmp_path, timeout=120)
+    proc = run_in_process("qdrl_torchrl.train", *args, *out_arg, "max_iterations=5", cwd=tmp_path,
+                          monkeypatch=monkeypatch, capfd=capfd)
     assert proc.returncode == 2, proc.stderr
     lines = error_lines(proc.stderr)
     assert len(lines) == 1 and lines[0].startswith("error: ") and message in lines[0], proc.stderr
     assert not out.exists()
 
 
-def test_out_dir_that_is_a_file(tmp_path):
+def test_out_dir_that_is_a_file(tmp_path, monkeypatch, capfd):
     target = tmp_path / "runs"
     target.write_text("not a folder\n")
-    proc = run_module("qdrl_torchrl.train", f"out_dir={target}", "max_iterations=5", cwd=tmp_path, timeout=120)
+    proc = run_in_process("qdrl_torchrl.train", f"out_dir={target}", "max_iterations=5", cwd=tmp_path,
+                          monkeypatch=monkeypatch, capfd=capfd)
     assert proc.returncode == 2
     assert error_lines(proc.stderr) == [f"error: out_dir={target} is a file; expected a directory (or a path that can "
                                  "be created as one)"]
     assert target.read_text() == "not a folder\n"
 
 
-def test_a_wrong_device_leaves_nothing_so_the_corrected_command_works(tmp_path):
+def test_a_wrong_device_leaves_nothing_so_the_corrected_command_works(tmp_path, monkeypatch, capfd):
     out = tmp_path / "runs"
     args = [f"out_dir={out}", *TINY, "progress=false"]
-    bad = run_module("qdrl_torchrl.train", *args, "device=tpu", cwd=tmp_path, timeout=120)
+    bad = run_module("qdrl_torchrl.train", *args, "device=tpu", cwd=tmp_path, timeout=120)  # the real command line
     assert bad.returncode == 2 and not out.exists()
-    good = run_module("qdrl_torchrl.train", *args, "device=cpu", cwd=tmp_path, timeout=300)
+    lines = error_lines(bad.stderr)
+    assert len(lines) == 1 and lines[0].startswith("error: ") and "device='tpu' is not allowed" in lines[0], bad.stderr
+    good = run_in_process("qdrl_torchrl.train", *args, "device=cpu", cwd=tmp_path, monkeypatch=monkeypatch,
+                          capfd=capfd)
     assert good.returncode == 0, good.stderr
     assert json.loads((out / RUN / "summary.json").read_text())["complete"] is True
 
@@ -125,14 +131,15 @@ RUN_FILES = ["config.yaml", "meta.json", "summary.json", "scalars/train/loss.csv
     (b"\xff\xfe{}", "is not UTF-8 text"),
     (b'{"complete": tr', "is not valid JSON"),
 ])
-def test_a_broken_summary_on_rerun_is_one_line_naming_the_file(finished, tmp_path, bad, message):
+def test_a_broken_summary_on_rerun_is_one_line_naming_the_file(finished, tmp_path, monkeypatch, capfd, bad,
+                                                                message):
     import shutil
 
     run_dir = tmp_path / "runs" / RUN
     shutil.copytree(finished, run_dir)
     (run_dir / "summary.json").write_bytes(bad)
-    proc = run_module("qdrl_torchrl.train", *TINY, f"out_dir={tmp_path / 'runs'}", "progress=false",
-                      cwd=tmp_path, timeout=120)
+    proc = run_in_process("qdrl_torchrl.train", *TINY, f"out_dir={tmp_path / 'runs'}", "progress=false",
+                          cwd=tmp_path, monkeypatch=monkeypatch, capfd=capfd)
     assert proc.returncode == 2
     lines = error_lines(proc.stderr)
     assert len(lines) == 1 and lines[0].startswith(f"error: {run_dir / 'summary.json'} {message}"), proc.stderr
