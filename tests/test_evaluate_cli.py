@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from hydra import compose, initialize_config_dir
 
-from support import run_module
+from support import run_in_process, run_module
 from qdrl_torchrl.config import CONF_DIR
 from qdrl_torchrl.train import run
 
@@ -19,7 +19,8 @@ def trained(tmp_path_factory):
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
         cfg = compose("config", overrides=["env=3x3", "+model=pqc1-L12", "seed=4", f"out_dir={out}",
                                             "max_iterations=50", "init_random_frames=64", "eval.every=25",
-                                            "progress=false"])
+                                            # short episodes: the animation renders one frame a step
+                                            "env.max_episode_steps=60", "progress=false"])
     summary = run(cfg)
     return out / "3x3-pqc1-L12-seed4", summary
 
@@ -68,15 +69,23 @@ def test_analysis_plot_draws_the_runs_curve(trained, tmp_path):
     (["run_dir=.", "rundir=x"], "unrecognized arguments: rundir=x"),
     (["run_dir=.", "episodes=0"], "expected an integer >= 1; got 0"),
 ])
-def test_evaluate_bad_input(tmp_path, args, message):
-    proc = run_module("qdrl_torchrl.evaluate", *args, cwd=tmp_path, timeout=120)
+def test_evaluate_bad_input(tmp_path, monkeypatch, capfd, args, message):
+    """In this process (``evaluate.main``); the real command line: the test below."""
+    proc = run_in_process("qdrl_torchrl.evaluate", *args, cwd=tmp_path, monkeypatch=monkeypatch, capfd=capfd)
     assert proc.returncode == 2 and message in proc.stderr
     assert len(proc.stderr.strip().splitlines()) == 1, proc.stderr
 
 
-def test_evaluate_bad_out_suffix(trained, tmp_path):
+def test_evaluate_bad_input_from_the_real_command_line_is_one_line(tmp_path):
+    proc = run_module("qdrl_torchrl.evaluate", "run_dir=/nonexistent", cwd=tmp_path, timeout=120)
+    assert proc.returncode == 2 and "run_dir=/nonexistent holds no checkpoint.pt" in proc.stderr
+    assert len(proc.stderr.strip().splitlines()) == 1, proc.stderr
+
+
+def test_evaluate_bad_out_suffix(trained, tmp_path, monkeypatch, capfd):
     run_dir, _ = trained
-    proc = run_module("qdrl_torchrl.evaluate", f"run_dir={run_dir}", "out=x.mp4", cwd=tmp_path, timeout=120)
+    proc = run_in_process("qdrl_torchrl.evaluate", f"run_dir={run_dir}", "out=x.mp4", cwd=tmp_path,
+                          monkeypatch=monkeypatch, capfd=capfd)
     assert proc.returncode == 2 and "out=x.mp4: expected a file ending in .png or .gif" in proc.stderr
 
 
