@@ -101,6 +101,26 @@ class EvalConfig:
 
 
 @dataclass
+class LoggerConfig:
+    """Loggers beside the CSV one (always written: the analysis reads it); each entry of ``extra``
+    is ``tensorboard``, ``mlflow`` (TorchRL's ``get_logger``, where its package is installed) or
+    ``module:function``, a factory of your own (training.components.make_loggers)."""
+
+    extra: List[str] = field(default_factory=list)
+
+
+@dataclass
+class BufferConfig:
+    """The replay buffer's sampler (its size and batch are ``algo.buffer_size``/``algo.batch_size``):
+    ``uniform``, the paper's; ``prioritized``, TorchRL's PrioritizedSampler with ``alpha`` (how much
+    the TD error counts) and ``beta`` (importance-weight exponent), unused by ``uniform``."""
+
+    kind: str = "uniform"                     # training.components.BUFFER_KINDS
+    alpha: float = 0.6
+    beta: float = 0.4
+
+
+@dataclass
 class Config:
     """One training run (``conf/config.yaml``, which holds the run settings' values)."""
 
@@ -127,6 +147,9 @@ class Config:
     # each writes the run directory of its seed. Only here (not in conf/): configs saved before
     # it existed compose unchanged.
     lockstep: int = 1
+    # Seams (only here, not in conf/: configs saved before them compose unchanged).
+    logger: LoggerConfig = field(default_factory=LoggerConfig)
+    buffer: BufferConfig = field(default_factory=BufferConfig)
 
 
 ConfigStore.instance().store(name="schema", node=Config)
@@ -293,11 +316,11 @@ def registries() -> dict[str, tuple[str, ...]]:
     """Allowed values, from the modules that define them (imported on first use: torch)."""
     from qdrl_torchrl.models.factory import arch_names
     from qdrl_torchrl.models.pqc import BACKENDS
-    from qdrl_torchrl.training.components import LOSS_FUNCTIONS
+    from qdrl_torchrl.training.components import BUFFER_KINDS, LOSS_FUNCTIONS
     from qdrl_torchrl.training.environments import ENV_KINDS
 
     return {"arch.name": arch_names(), "arch.backend": tuple(BACKENDS),
-            "algo.loss": tuple(LOSS_FUNCTIONS), "env.kind": tuple(ENV_KINDS)}
+            "algo.loss": tuple(LOSS_FUNCTIONS), "env.kind": tuple(ENV_KINDS), "buffer.kind": BUFFER_KINDS}
 
 
 def _is_int(value) -> bool:
@@ -517,6 +540,7 @@ def check(c: Config) -> None:
     for key in ("every", "episodes"):
         _positive(f"eval.{key}", getattr(c.eval, key))
     _check_algo(c.algo)
+    _check_seams(c)
     _positive("env.max_episode_steps", c.env.max_episode_steps)
     if c.init_random_frames < c.algo.batch_size:
         raise ConfigError(f"init_random_frames={c.init_random_frames} is not allowed; expected an "
@@ -525,6 +549,31 @@ def check(c: Config) -> None:
         raise ConfigError(f"progress={c.progress!r} is not allowed; expected auto, true or false")
     if c.env.kind == "gym":
         check_gym_env(c.env.gym_id)
+
+
+def _check_seams(c: Config) -> None:
+    """``logger.extra`` and ``buffer``: their builders' rules (``training.components.check_logger``,
+    ``check_buffer``), and the lockstep group's uniform replay."""
+    from qdrl_torchrl.training.components import check_buffer, check_logger
+
+    for entry in c.logger.extra:
+        try:
+            check_logger(entry)
+        except ValueError as exc:
+            reason = str(exc)
+            joint = " is not allowed; " if reason.startswith("expected") else " "
+            raise ConfigError(f"logger.extra=[{entry}]{joint}{reason}") from None
+    if len(set(c.logger.extra)) != len(c.logger.extra):
+        raise ConfigError(f"logger.extra=[{','.join(c.logger.extra)}] is not allowed; expected each logger once")
+    b = c.buffer
+    try:
+        check_buffer(b.kind, b.alpha, b.beta)
+    except ValueError as exc:
+        key, _, reason = str(exc).partition(": ")
+        raise ConfigError(f"buffer.{key}={getattr(b, key)!r} is not allowed; {reason.split('; got ')[0]}") from None
+    if b.kind != "uniform" and c.lockstep != 1:
+        raise ConfigError(f"buffer.kind={b.kind} needs lockstep=1: a lockstep group samples its members' "
+                          f"replay uniformly; expected buffer.kind=uniform with lockstep={c.lockstep}")
 
 
 def _check_lockstep(lockstep, seed, run_dir) -> None:

@@ -492,6 +492,7 @@ def train_group(plans: list[RunPlan], command: str | None = None, on_done=None, 
     left, those left are checkpointed and go on as a group of their own (the resume is exact, so
     this changes only the cost: a group no longer steps members that are done)."""
     from qdrl_torchrl.rundir import CHECKPOINT, ScalarLogger, add_to_meta, record_resume, truncate_scalars
+    from qdrl_torchrl.training.components import make_loggers
 
     first = plans[0]
     cfg, world, algo, eps = first.config, first.config.env, first.config.algo, first.config.algo.eps
@@ -526,7 +527,8 @@ def train_group(plans: list[RunPlan], command: str | None = None, on_done=None, 
             truncate_scalars(Path(plan.run_dir) / "scalars", state.iteration, payload["scalars"])
             if not compacted:
                 record_resume(Path(plan.run_dir), state.iteration, command)
-        members.append(Member(plan, state, ScalarLogger(Path(plan.run_dir), fresh=not resume),
+        members.append(Member(plan, state, make_loggers(ScalarLogger(Path(plan.run_dir), fresh=not resume),
+                                                        plan.config.logger.extra, Path(plan.run_dir)),
                               group.generators[k], group.shadows[k]))
     if resume:
         iterations = {m.state.iteration for m in members}

@@ -29,6 +29,7 @@ from qdrl_torchrl.training.components import (
     make_actor,
     make_collector,
     make_exploration_policy,
+    make_loggers,
     make_loss,
     make_optimizer,
     make_replay_buffer,
@@ -149,7 +150,8 @@ def train(plan: RunPlan, command: str | None = None) -> dict:
     agent = build_agent(plan, env)
     add_to_meta(run_dir, params=agent.n_params)
     actor, egreedy = agent.actor, agent.egreedy
-    buffer = make_replay_buffer(algo.buffer_size, algo.batch_size)
+    buffer = make_replay_buffer(algo.buffer_size, algo.batch_size, kind=cfg.buffer.kind, alpha=cfg.buffer.alpha,
+                                beta=cfg.buffer.beta)
 
     state = LoopState()
     checkpoint_path = run_dir / CHECKPOINT
@@ -170,7 +172,8 @@ def train(plan: RunPlan, command: str | None = None) -> dict:
         truncate_scalars(run_dir / "scalars", state.iteration, payload["scalars"])
         record_resume(run_dir, state.iteration, command)
         print(f"resuming from {checkpoint_path} at iteration {state.iteration}", flush=True)
-    logger = ScalarLogger(run_dir, fresh=payload is None)  # no checkpoint: the CSVs start afresh
+    # the CSV logger (no checkpoint: the CSVs start afresh), then logger.extra's
+    logger = make_loggers(ScalarLogger(run_dir, fresh=payload is None), cfg.logger.extra, run_dir)
     remove_empty_dirs(run_dir)
     frames = iter(collector)
     if replay:  # the stopped episode up to the checkpoint's step; its transitions are in the buffer
@@ -237,8 +240,11 @@ def train(plan: RunPlan, command: str | None = None) -> dict:
                 step = next(frames)
                 buffer.extend(step)
                 t1 = time.perf_counter()
-                # 2. learn: one gradient step on 64 uniformly sampled transitions
-                state.window_loss.append(dqn_update(agent, buffer.sample()))
+                # 2. learn: one gradient step on 64 sampled transitions (uniformly, unless
+                # buffer.kind=prioritized: then the loss's td_error becomes their priorities)
+                batch = buffer.sample()
+                state.window_loss.append(dqn_update(agent, batch))
+                buffer.update_tensordict_priority(batch)  # a uniform buffer: does nothing
                 t2 = time.perf_counter()
                 state.phase_s["env"] += t1 - t0
                 state.phase_s["learn"] += t2 - t1
@@ -278,6 +284,7 @@ def train(plan: RunPlan, command: str | None = None) -> dict:
         bar.close()
         collector.shutdown()
         eval_env.close()
+        logger.close()
     clock.stamp(state)
     return summary_of(state, cfg, agent.n_params, mode, circuit=execution_counts(agent.actor))
 

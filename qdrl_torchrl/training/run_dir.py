@@ -96,8 +96,19 @@ def check_memory(size: str, params: int, needed: int, available: int) -> None:
 
 
 def config_diff(old, new, volatile) -> list[str]:
-    """Top-level keys in which two resolved configs differ, ``volatile`` ones left out."""
-    return [k for k in sorted(set(old) | set(new)) if k not in volatile and old.get(k) != new.get(k)]
+    """Top-level keys in which two resolved configs differ, ``volatile`` ones left out. A key one
+    of them lacks (a ``config.yaml`` saved before the schema had ``lockstep``, ``logger`` or
+    ``buffer``) counts as the schema's default, so such a run still resumes."""
+    from omegaconf import OmegaConf
+
+    from qdrl_torchrl.config import Config
+
+    defaults = OmegaConf.to_container(OmegaConf.structured(Config))  # MISSING: "???", never equal
+
+    def value(cfg, key):
+        return cfg.get(key) if key in cfg else defaults.get(key)
+
+    return [k for k in sorted(set(old) | set(new)) if k not in volatile and value(old, k) != value(new, k)]
 
 
 def same_config_runs(out_dir: Path, prefix: str, resolved, volatile) -> list[Path]:
