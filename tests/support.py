@@ -5,10 +5,13 @@ module ``conftest``, so ``from conftest import ...`` would find whichever was lo
 
 from __future__ import annotations
 
+import fcntl
 import os
+import shutil
 import subprocess
 import sys
 from pathlib import Path
+from typing import Callable
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -60,3 +63,18 @@ def run_in_process(module: str, *args: str, cwd: Path, monkeypatch, capfd) -> Co
     out, err = capfd.readouterr()
     err += "".join(f"{w.filename}:{w.lineno}: {w.category.__name__}: {w.message}\n" for w in raised)
     return Completed(status, out, err)
+
+
+def build_once(shared: Path, name: str, build: Callable[[Path], None]) -> Path:
+    """``shared/name``, made by ``build(folder)`` once for the whole session: the first worker to
+    get here builds it under a file lock, the others wait and reuse it. Tests read it only (or copy it)."""
+    target = shared / name
+    with open(shared / f"{name}.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        if not (shared / f"{name}.done").exists():
+            if target.exists():
+                shutil.rmtree(target)
+            target.mkdir(parents=True)
+            build(target)
+            (shared / f"{name}.done").touch()
+    return target

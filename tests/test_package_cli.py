@@ -7,7 +7,7 @@ import re
 
 import pytest
 
-from support import run_module
+from support import run_in_process, run_module
 
 NOISE = ("pybullet build time", "[torchrl][INFO]", "\x1b[")
 
@@ -45,8 +45,9 @@ def test_render_accepts_both_spellings_and_is_quiet(tmp_path):
     (["env=3x3"], "the following arguments are required: --out"),
     (["env=3x3", "out=a.png", "colour=red"], "unrecognized arguments: colour=red"),
 ])
-def test_render_bad_input_is_one_line(tmp_path, args, message):
-    proc = run_module("qdrl_torchrl.envs.render", *args, cwd=tmp_path, timeout=120)
+def test_render_bad_input_is_one_line(tmp_path, monkeypatch, capfd, args, message):
+    """In this process (``render.main``); test_render_accepts_both_spellings_and_is_quiet runs the real one."""
+    proc = run_in_process("qdrl_torchrl.envs.render", *args, cwd=tmp_path, monkeypatch=monkeypatch, capfd=capfd)
     assert proc.returncode == 2 and message in proc.stderr
     assert len(proc.stderr.strip().splitlines()) == 1, proc.stderr
 
@@ -55,8 +56,8 @@ def test_render_bad_input_is_one_line(tmp_path, args, message):
 def tiny_run(tmp_path_factory):
     """A few seconds of training, as a user runs it: (the process, its run directory)."""
     out = tmp_path_factory.mktemp("runs")
-    proc = run_module("qdrl_torchrl.train", "env=3x3", "arch=nn", "units=[8,8]", "seed=0", "max_iterations=80",
-                      "init_random_frames=64", "eval.every=40", "progress=false", f"out_dir={out}",
+    proc = run_module("qdrl_torchrl.train", "env=3x3", "arch=nn", "units=[8,8]", "seed=0", "max_iterations=40",
+                      "init_random_frames=64", "eval.every=20", "progress=false", f"out_dir={out}",
                       cwd=out, timeout=300)
     assert proc.returncode == 0, proc.stderr
     return proc, out / "3x3-nn-8x8-seed0"
@@ -77,10 +78,10 @@ def test_a_finished_run_has_its_learning_curve(tiny_run):
         assert im.format == "PNG" and im.size[0] > 600 and im.size[1] > 800  # four panels, one above the other
 
 
-def test_rerun_from_the_saved_config_gives_the_same_scalars(tiny_run, tmp_path):
+def test_rerun_from_the_saved_config_gives_the_same_scalars(tiny_run, tmp_path, monkeypatch, capfd):
     _, run_dir = tiny_run
-    proc = run_module("qdrl_torchrl.train", "--config-path", str(run_dir), "--config-name", "config",
-                      f"out_dir={tmp_path}", cwd=tmp_path, timeout=300)
+    proc = run_in_process("qdrl_torchrl.train", "--config-path", str(run_dir), "--config-name", "config",
+                          f"out_dir={tmp_path}", cwd=tmp_path, monkeypatch=monkeypatch, capfd=capfd)
     assert proc.returncode == 0, proc.stderr
     rerun = tmp_path / run_dir.name
     for name in ("eval/reward_mean", "train/loss", "train/epsilon"):

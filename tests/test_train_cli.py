@@ -3,12 +3,6 @@
 from __future__ import annotations
 
 import json
-import os
-import signal
-import subprocess
-import sys
-import time
-from pathlib import Path
 
 import pytest
 
@@ -59,78 +53,41 @@ def test_bad_input_from_the_real_command_line_is_one_line(tmp_path, args, messag
     assert not out.exists()
 
 
-def read_scalar(run_dir: Path, name: str) -> list[tuple[int, float]]:
-    rows = []
-    for line in (run_dir / "scalars" / f"{name}.csv").read_text().splitlines():
-        step, value = line.split(",")
-        rows.append((int(step), float(value)))
-    return rows
+# A killed run resuming to the same result: test_trust_resume.py::test_a_killed_run_resumes_bit_identically
+# (every check this file's copy of it made, on one shared uninterrupted run).
 
 
-def train_cmd(out: Path, *args: str) -> list[str]:
-    return [sys.executable, "-m", "qdrl_torchrl.train", f"out_dir={out}", "progress=false", *args]
-
-
-RESUME_ARGS = ["env=3x3", "+model=nn-16x16", "seed=11", "max_iterations=700", "init_random_frames=100",
-               "eval.every=50", "checkpoint_every=300", "log_every=50"]
-
-
-@pytest.mark.slow
-def test_killed_run_resumes_to_the_same_result(tmp_path):
-    straight, resumed = tmp_path / "straight", tmp_path / "resumed"
-    subprocess.run(train_cmd(straight, *RESUME_ARGS), check=True, capture_output=True, cwd=tmp_path)
-    proc = subprocess.Popen(train_cmd(resumed, *RESUME_ARGS), cwd=tmp_path,
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    run_dir = resumed / "3x3-nn-16x16-seed11"
-    deadline = time.time() + 300
-    while not (run_dir / "checkpoint.pt").exists() and proc.poll() is None and time.time() < deadline:
-        time.sleep(0.05)
-    proc.send_signal(signal.SIGKILL)
-    proc.wait()
-    assert not (run_dir / "summary.json").exists(), "the run finished before it could be killed"
-    ckpt_iteration = __import__("torch").load(run_dir / "checkpoint.pt", weights_only=False)["loop"]["iteration"]
-    assert 0 < ckpt_iteration < 700
-    again = subprocess.run(train_cmd(resumed, *RESUME_ARGS), capture_output=True, text=True, cwd=tmp_path)
-    assert again.returncode == 0, again.stderr
-    a = json.loads((straight / "3x3-nn-16x16-seed11" / "summary.json").read_text())
-    b = json.loads((run_dir / "summary.json").read_text())
-    for key in ("solved", "steps_to_solve", "best_eval_reward", "best_eval_iteration", "final_eval_reward",
-                "iterations", "episodes", "params"):
-        assert a[key] == b[key], key
-    for name in ("eval/reward_mean", "train/epsilon", "train/episode_reward"):
-        assert read_scalar(straight / "3x3-nn-16x16-seed11", name) == read_scalar(run_dir, name), name
-    # a third call skips the complete run
-    third = subprocess.run(train_cmd(resumed, *RESUME_ARGS), capture_output=True, text=True, cwd=tmp_path)
-    assert "complete already, skipped" in third.stdout
-
-
-def test_resume_with_a_different_config_is_refused(tmp_path):
+def test_resume_with_a_different_config_is_refused(tmp_path, monkeypatch, capfd):
     out = tmp_path / "runs"
     args = ["env=frozenlake", "arch=nn", "units=[8,8]", "seed=1", "max_iterations=5", "init_random_frames=64"]
-    first = run_module("qdrl_torchrl.train", f"out_dir={out}", *args, cwd=tmp_path, timeout=300)
+    first = run_in_process("qdrl_torchrl.train", f"out_dir={out}", *args, cwd=tmp_path, monkeypatch=monkeypatch,
+                           capfd=capfd)
     assert first.returncode == 0, first.stderr
     (out / "frozenlake-nn-8x8-seed1" / "summary.json").unlink()
-    second = run_module("qdrl_torchrl.train", f"out_dir={out}", *args[:-1], "init_random_frames=100",
-                        cwd=tmp_path, timeout=300)
+    second = run_in_process("qdrl_torchrl.train", f"out_dir={out}", *args[:-1], "init_random_frames=100",
+                            cwd=tmp_path, monkeypatch=monkeypatch, capfd=capfd)
     assert second.returncode == 2
     assert "holds a run with a different config (keys differ: init_random_frames)" in second.stderr
+
+
+SWEEP_BUDGET = ["max_iterations=20", "init_random_frames=64"]  # the machinery, not the learning
 
 
 @pytest.mark.slow
 def test_two_job_local_multirun_end_to_end(tmp_path):
     out = tmp_path / "sweep"
     proc = run_module("qdrl_torchrl.train", "-m", "+sweep=smoke", f"out_dir={out}", "hydra.launcher.n_jobs=2",
-                      "max_iterations=100", cwd=tmp_path, timeout=900)
+                      *SWEEP_BUDGET, cwd=tmp_path, timeout=900)
     assert proc.returncode == 0, proc.stderr[-3000:]
     runs = sorted(p.name for p in out.iterdir() if (p / "summary.json").is_file())
     assert runs == ["3x3-nn-16x16-seed0", "3x3-nn-16x16-seed1", "3x3-pqc1-L12-seed0", "3x3-pqc1-L12-seed1"]
     # each job records the command that runs it alone (not the joblib worker's command line)
     command = json.loads((out / "3x3-pqc1-L12-seed1" / "meta.json").read_text())["command"]
     assert command.split()[1:3] == ["-m", "qdrl_torchrl.train"], command
-    assert {"+sweep=smoke", "+model=pqc1-L12", "seed=1", "max_iterations=100"} <= set(command.split()), command
+    assert {"+sweep=smoke", "+model=pqc1-L12", "seed=1", *SWEEP_BUDGET} <= set(command.split()), command
     # rerunning the sweep skips every complete run
     again = run_module("qdrl_torchrl.train", "-m", "+sweep=smoke", f"out_dir={out}", "hydra.launcher.n_jobs=2",
-                       "max_iterations=100", cwd=tmp_path, timeout=900)
+                       *SWEEP_BUDGET, cwd=tmp_path, timeout=900)
     assert again.returncode == 0
     assert again.stdout.count("complete already, skipped") == 4, again.stdout
     # the analysis reads the real sweep: report CLI and notebook

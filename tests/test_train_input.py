@@ -13,7 +13,7 @@ import pytest
 
 from support import REPO
 
-TINY = ["max_iterations=300", "init_random_frames=100", "progress=false", "seed=0"]
+TINY = ["max_iterations=100", "init_random_frames=100", "eval.every=25", "log_every=25", "progress=false", "seed=0"]
 
 
 def train(monkeypatch, capsys, cwd: Path, *args: str) -> tuple[int, str, str]:
@@ -159,17 +159,18 @@ KEPT = REPO / "docs" / "results" / "repro_3x3" / "3x3-pqc3-L24-seed0"
 @pytest.mark.skipif(not KEPT.is_dir(), reason="docs/results is in the source checkout only")
 def test_a_kept_run_of_the_old_layout_reruns_from_its_config_without_hydra_outputs(tmp_path, monkeypatch, capsys):
     """docs/results' PQC-3 run (arch.name: pqc3, circuit: null) reruns from its config.yaml: the
-    first 300 iterations' CSVs (outside time/*) are the kept ones byte for byte, and nothing but
+    first 100 iterations' CSVs (outside time/*) are the kept ones byte for byte (test_run_plan.py
+    reruns kept logs for 1000), and nothing but
     out_dir is written in the working directory (no outputs/<date>/)."""
     out = tmp_path / "rerun"
     status, _, stderr = train(monkeypatch, capsys, tmp_path, "--config-path", str(KEPT), "--config-name", "config",
-                              f"out_dir={out}", "max_iterations=300", "progress=false")
+                              f"out_dir={out}", "max_iterations=100", "progress=false")
     assert status == 0, stderr
     assert sorted(p.name for p in tmp_path.iterdir()) == ["rerun"]
     (run_dir,) = out.iterdir()
     assert run_dir.name == KEPT.name
-    rerun, kept = scalars(run_dir), scalars(KEPT, up_to=300)
-    assert set(kept) <= set(rerun) and len(kept["eval/reward_mean.csv"]) == 4  # iterations 0-300
+    rerun, kept = scalars(run_dir), scalars(KEPT, up_to=100)
+    assert set(kept) <= set(rerun) and len(kept["eval/reward_mean.csv"]) == 2  # iterations 0 and 100
     # train/loss is a float64 mean of float32 losses: the kept logs' CPU moved its last float32
     # digit (the BLAS's summation order), nothing else (as in test_run_plan.py)
     want = [ln.split(",") for ln in kept.pop("train/loss.csv")]

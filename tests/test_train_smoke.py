@@ -39,6 +39,9 @@ SMOKE = {
 }
 
 
+EVAL_EPISODES = 3  # (10, CartPole 100, by default: the logs' form does not depend on it)
+
+
 def compose_cfg(*overrides):
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
         return compose("config", overrides=list(overrides))
@@ -49,7 +52,7 @@ def test_short_run_writes_logs_and_summary(tmp_path, env, arch):
     sizes, params = SMOKE[env, arch]
     cfg = compose_cfg(f"env={env}", f"arch={arch}", *sizes, "seed=3", f"out_dir={tmp_path}",
                       "max_iterations=30", "init_random_frames=64", "eval.every=15", "log_every=10",
-                      "env.max_episode_steps=25", "progress=false")
+                      "env.max_episode_steps=25", f"eval.episodes={EVAL_EPISODES}", "progress=false")
     summary = run(cfg)
     run_dir = next(tmp_path.iterdir())
     assert run_dir.name == f"{env}-{arch}-{summary['size']}-seed3"
@@ -59,7 +62,7 @@ def test_short_run_writes_logs_and_summary(tmp_path, env, arch):
     assert on_disk["params"] == params
     assert on_disk["iterations"] == 30 and not on_disk["solved"]
     assert on_disk["steps_to_solve"] == (None if env == "dynamic" else 30)
-    n_episodes = {"cartpole": 100}.get(env, 10)
+    n_episodes = EVAL_EPISODES
     saved = OmegaConf.load(run_dir / "config.yaml")
     assert saved.seed == 3 and saved.env.name == env and saved.arch.name == arch
     meta = json.loads((run_dir / "meta.json").read_text())

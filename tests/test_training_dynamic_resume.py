@@ -16,7 +16,7 @@ from pathlib import Path
 import pytest
 import torch
 
-ARGS = ["env=dynamic", "+model=nn-16x16", "seed=4", "max_iterations=400", "init_random_frames=100",
+ARGS = ["env=dynamic", "+model=nn-16x16", "seed=4", "max_iterations=200", "init_random_frames=100",
         "env.max_episode_steps=40", "eval.every=50", "eval.episodes=3",
         "checkpoint_every=100", "log_every=50", "progress=false"]
 RUN = "dynamic-nn-16x16-seed4"
@@ -48,7 +48,7 @@ def test_killed_dynamic_run_resumes_bit_identically(tmp_path):
     proc.wait()
     assert not (run_dir / "summary.json").exists(), "the run finished before it could be killed"
     killed_at = torch.load(run_dir / "checkpoint.pt", weights_only=False)["loop"]["iteration"]
-    assert 0 < killed_at < 400
+    assert 0 < killed_at < 200
     again = subprocess.run(train_cmd(resumed), capture_output=True, text=True, cwd=tmp_path)
     assert again.returncode == 0, again.stderr
 
@@ -68,5 +68,5 @@ def test_killed_dynamic_run_resumes_bit_identically(tmp_path):
     assert got == expected
     # the logs are worth comparing: evaluations differ from one another, training episodes ended
     eval_rows = expected["eval/reward_mean.csv"].splitlines()
-    assert len(eval_rows) == 9 and len({row.split(",")[1] for row in eval_rows}) > 1
+    assert len(eval_rows) == 5 and len({row.split(",")[1] for row in eval_rows}) > 1
     assert a["episodes"] > 3

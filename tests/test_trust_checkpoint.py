@@ -11,7 +11,7 @@ import pytest
 import torch
 from hydra import compose, initialize_config_dir
 
-from support import run_module
+from support import run_in_process
 from qdrl_torchrl.config import CONF_DIR
 from qdrl_torchrl.train import run
 from qdrl_torchrl.training import checkpoint as ckpt
@@ -54,20 +54,22 @@ class Payload:
         return os.system, (f"touch {self.marker}",)
 
 
-def test_a_crafted_checkpoint_is_refused_without_running_its_code(runs, tmp_path):
+def test_a_crafted_checkpoint_is_refused_without_running_its_code(runs, tmp_path, monkeypatch, capfd):
     run_dir = copy_run(runs["nn"], tmp_path / "run")
     marker = tmp_path / "payload-ran"
     torch.save({"loss_module": Payload(marker)}, run_dir / "checkpoint.pt")
-    proc = run_module("qdrl_torchrl.evaluate", f"run_dir={run_dir}", cwd=tmp_path, timeout=300)
+    proc = run_in_process("qdrl_torchrl.evaluate", f"run_dir={run_dir}", cwd=tmp_path, monkeypatch=monkeypatch,
+                          capfd=capfd)
     assert proc.returncode == 2
     assert "holds objects other than tensors and plain values" in one_error_line(proc)
     assert not marker.exists(), "loading the checkpoint ran its code"
 
 
-def test_a_pqc_checkpoint_in_an_nn_run_is_refused_naming_the_keys(runs, tmp_path):
+def test_a_pqc_checkpoint_in_an_nn_run_is_refused_naming_the_keys(runs, tmp_path, monkeypatch, capfd):
     run_dir = copy_run(runs["nn"], tmp_path / "run")
     shutil.copy(runs["pqc1"] / "checkpoint.pt", run_dir / "checkpoint.pt")
-    proc = run_module("qdrl_torchrl.evaluate", f"run_dir={run_dir}", cwd=tmp_path, timeout=300)
+    proc = run_in_process("qdrl_torchrl.evaluate", f"run_dir={run_dir}", cwd=tmp_path, monkeypatch=monkeypatch,
+                          capfd=capfd)
     assert proc.returncode == 2
     line = one_error_line(proc)
     assert "does not fit the model this run's config.yaml builds" in line
@@ -128,17 +130,18 @@ def test_random_bytes_are_not_a_checkpoint(tmp_path, data):
     assert "could run code" not in message and "Unsupported operand" not in message and FIX in message
 
 
-def test_a_truncated_checkpoint_is_one_line_in_evaluate_and_train(runs, tmp_path):
+def test_a_truncated_checkpoint_is_one_line_in_evaluate_and_train(runs, tmp_path, monkeypatch, capfd):
     run_dir = copy_run(runs["nn"], tmp_path / "out" / "3x3-nn-16x16-seed4")
     data = (run_dir / "checkpoint.pt").read_bytes()
     (run_dir / "checkpoint.pt").write_bytes(data[: len(data) // 2])
-    proc = run_module("qdrl_torchrl.evaluate", f"run_dir={run_dir}", cwd=tmp_path, timeout=300)
+    proc = run_in_process("qdrl_torchrl.evaluate", f"run_dir={run_dir}", cwd=tmp_path, monkeypatch=monkeypatch,
+                          capfd=capfd)
     assert proc.returncode == 2
     line = one_error_line(proc)
     assert f"{run_dir / 'checkpoint.pt'} is corrupt or truncated" in line and FIX in line
     (run_dir / "summary.json").unlink()  # an interrupted run: train resumes from the checkpoint
-    proc = run_module("qdrl_torchrl.train", "env=3x3", "+model=nn-16x16", f"out_dir={tmp_path / 'out'}", *TINY,
-                      cwd=tmp_path, timeout=300)
+    proc = run_in_process("qdrl_torchrl.train", "env=3x3", "+model=nn-16x16", f"out_dir={tmp_path / 'out'}", *TINY,
+                          cwd=tmp_path, monkeypatch=monkeypatch, capfd=capfd)
     assert proc.returncode == 2
     assert "is corrupt or truncated" in one_error_line(proc)
 

@@ -16,9 +16,11 @@ from hydra import compose, initialize_config_dir
 from qdrl_torchrl.config import CONF_DIR, ConfigError
 from qdrl_torchrl.train import run
 from qdrl_torchrl.training.checkpoint import load_checkpoint
+from support import build_once
 
-ARGS = ["env=3x3", "+model=nn-16x16", "max_iterations=700", "init_random_frames=100", "eval.every=50",
-        "checkpoint_every=300", "log_every=50", "progress=false"]
+# 400 iterations, a checkpoint at 200: a kill after it leaves 200 iterations to resume
+ARGS = ["env=3x3", "+model=nn-16x16", "max_iterations=400", "init_random_frames=100", "eval.every=50",
+        "checkpoint_every=200", "log_every=50", "progress=false"]
 SUMMARY_KEYS = ("solved", "steps_to_solve", "best_eval_reward", "best_eval_iteration", "final_eval_reward",
                 "iterations", "episodes", "params", "seed")
 
@@ -60,12 +62,13 @@ def assert_same_run(straight: Path, resumed: Path) -> None:
         assert left[name] == right[name], name
 
 
-@pytest.fixture(scope="module")
-def straight(tmp_path_factory):
-    """The uninterrupted run (seed 11) that the stopped ones must reproduce."""
-    out = tmp_path_factory.mktemp("straight")
-    subprocess.run(train_cmd(out, "seed=11"), check=True, capture_output=True, cwd=out)
-    return out / "3x3-nn-16x16-seed11"
+@pytest.fixture(scope="session")
+def straight(shared_dir):
+    """The uninterrupted run (seed 11) that the stopped ones must reproduce (one for all workers)."""
+    def build(out):
+        subprocess.run(train_cmd(out, "seed=11"), check=True, capture_output=True, cwd=out)
+
+    return build_once(shared_dir, "resume-straight", build) / "3x3-nn-16x16-seed11"
 
 
 @pytest.mark.slow
@@ -81,7 +84,7 @@ def test_a_signal_stops_with_a_checkpoint_and_the_resumed_run_is_bit_identical(s
     assert proc.returncode == status, err
     assert not (run_dir / "summary.json").exists(), "the run finished before the signal"
     iteration = load_checkpoint(run_dir / "checkpoint.pt")["loop"]["iteration"]
-    assert 0 < iteration < 700
+    assert 0 < iteration < 400
     last = [ln for ln in err.splitlines() if ln.strip()][-1]
     assert last == (f"stopped by {sig.name}: checkpoint at iteration {iteration} in {run_dir}; resume with: "
                     f"{' '.join(cmd)}")
@@ -97,6 +100,7 @@ def test_a_signal_stops_with_a_checkpoint_and_the_resumed_run_is_bit_identical(s
 
 @pytest.mark.slow
 def test_a_killed_run_resumes_bit_identically(straight, tmp_path):
+    """(Also what test_train_cli's killed-run test checked: the same run, now one test.)"""
     out = tmp_path / "runs"
     cmd = train_cmd(out, "seed=11")
     proc = start(cmd, tmp_path)
@@ -105,9 +109,14 @@ def test_a_killed_run_resumes_bit_identically(straight, tmp_path):
     proc.send_signal(signal.SIGKILL)
     proc.wait()
     assert not (run_dir / "summary.json").exists(), "the run finished before it could be killed"
+    ckpt_iteration = load_checkpoint(run_dir / "checkpoint.pt")["loop"]["iteration"]
+    assert 0 < ckpt_iteration < 400
     again = subprocess.run(cmd, capture_output=True, text=True, cwd=tmp_path)
     assert again.returncode == 0, again.stderr
     assert_same_run(straight, run_dir)
+    # a third call skips the complete run
+    third = subprocess.run(cmd, capture_output=True, text=True, cwd=tmp_path)
+    assert "complete already, skipped" in third.stdout
 
 
 def tiny_cfg(out: Path, *overrides: str):
