@@ -445,8 +445,11 @@ def _check_algo(a: AlgoConfig) -> None:
     if not _number(eps.factor) or not 0 < eps.factor <= 1:
         raise ConfigError(f"algo.eps.factor={eps.factor} is not allowed; expected a number in (0, 1]")
     _positive("algo.eps.every", eps.every)
-    for key in ("buffer_size", "batch_size", "target_update_every"):
+    from qdrl_torchrl.training.components import check_target_update_every
+
+    for key in ("buffer_size", "batch_size"):
         _positive(f"algo.{key}", getattr(a, key))
+    _owned("algo.target_update_every", a.target_update_every, check_target_update_every)
     if a.buffer_size < a.batch_size:  # a smaller buffer than the paper's warm-up only keeps the last steps
         raise ConfigError(f"algo.buffer_size={a.buffer_size} is not allowed; expected at least "
                           f"algo.batch_size={a.batch_size} (a batch is drawn from the buffer)")

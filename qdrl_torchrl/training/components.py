@@ -65,9 +65,14 @@ def make_target_updater(loss_module: DQNLoss, every: int) -> HardUpdate:
     TorchRL 0.14's ``HardUpdate(interval=N)`` copies on every (N+1)-th call of ``step()``,
     hence ``every - 1`` (tested in tests/test_training_dqn.py).
     """
-    if every < 1:
-        raise ValueError(f"expected target_update_every >= 1; got {every}")
+    check_target_update_every(every)
     return HardUpdate(loss_module, value_network_update_interval=every - 1)
+
+
+def check_target_update_every(every) -> None:
+    """The target update's period: an int >= 1 optimizer steps (the rule's one owner)."""
+    if isinstance(every, bool) or not isinstance(every, int) or every < 1:
+        raise ValueError(f"target_update_every: expected an int >= 1; got {every!r}")
 
 
 def make_optimizer(actor: torch.nn.Module, lr: dict) -> torch.optim.Adam:
@@ -275,11 +280,12 @@ def make_loggers(csv_logger, extra: list[str], run_dir: Path, run_name: str | No
 
 
 def make_collector(env: EnvBase, policy, *, total_frames: int, init_random_frames: int) -> Collector:
-    """One environment step per yield; the first ``init_random_frames`` are uniformly random."""
+    """One environment step per yield (of every env of a batched env: a lockstep group's K
+    members); the first ``init_random_frames`` are uniformly random."""
     return Collector(
         env,
         policy,
-        frames_per_batch=1,
+        frames_per_batch=max(1, env.batch_size.numel()),
         total_frames=total_frames,
         init_random_frames=init_random_frames,
         track_traj_ids=False,  # the loss never reads trajectory ids; keeps them out of the buffer

@@ -656,7 +656,7 @@ def train_group(plans: list[RunPlan], command: str | None = None, on_done=None, 
                 for k in active():
                     if members[k].state.solved or iteration >= cfg.max_iterations:
                         finish(k)
-                if iteration % line_every == 0 or not active():
+                if cfg.progress is not False and (iteration % line_every == 0 or not active()):
                     print(f"lockstep group of {n_members}: iteration {iteration}/{cfg.max_iterations}, "
                           f"{n_members - len(active())} done, eps {float(group.policy.eps):.3f}", file=sys.stderr,
                           flush=True)
