@@ -12,6 +12,7 @@ from omegaconf import OmegaConf
 
 import qdrl_torchrl.config as config_module
 import qdrl_torchrl.models.circuits as circuits_module
+import qdrl_torchrl.models.factory as factory_module
 import qdrl_torchrl.train as train_module
 from qdrl_torchrl.config import to_config
 from qdrl_torchrl.plan import make_plan
@@ -39,7 +40,7 @@ def _count_calls(monkeypatch, module, name: str, *also) -> list:
 @pytest.mark.parametrize("model", [["arch=pqc1", "layers=2"], ["arch=pqc", "circuit=hea", "layers=2"]])
 def test_a_single_run_checks_its_config_once_and_builds_its_circuit_once(monkeypatch, tmp_path, model):
     checks = _count_calls(monkeypatch, config_module, "to_config", train_module)
-    builds = _count_calls(monkeypatch, circuits_module, "circuit_from_config")
+    builds = _count_calls(monkeypatch, circuits_module, "circuit_from_config", factory_module)
     monkeypatch.setattr(sys, "argv", ["train", "env=3x3", *model, *TINY, f"out_dir={tmp_path}"])
     train_module.main()
     [run_dir] = [d for d in tmp_path.iterdir() if d.is_dir()]
