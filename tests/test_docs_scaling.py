@@ -1,7 +1,7 @@
 """docs/REPRODUCTION.md's Table scaling is what its logs in docs/results/scaling_<world>/ give.
 
-Every configuration with runs under ``docs/results/scaling_<world>`` has a row in the page's
-"Table scaling" section, recomputed here from the logs (solved, mean, 95% interval, median, std)
+Every configuration with all 20 seeds under ``docs/results/scaling_<world>`` has a row in the
+page's "Table scaling" section (a configuration with one lockstep group of ten so far has none), recomputed here from the logs (solved, mean, 95% interval, median, std)
 and compared cell by cell, with the paper's numbers beside it (Tables res3-res5); a row without
 logs, or logs without a row, fails.
 """
@@ -40,26 +40,37 @@ def _steps(x: float) -> str:
     return f"{x:,.0f}"
 
 
-def test_the_kept_scaling_runs_are_table_scalings_configurations_with_20_seeds():
+def _complete(data):
+    """The configurations with all 20 seeds (a cell of the table); the others hold complete
+    lockstep groups of ten (seeds 0-9) still waiting for their second group."""
+    seeds = data.runs.groupby(["arch", "size_label"])["seed"].apply(sorted)
+    return {key for key, s in seeds.items() if s == list(range(20))}, {key: s for key, s in seeds.items()}
+
+
+def test_the_kept_scaling_runs_are_table_scalings_configurations_in_whole_groups():
     assert WORLDS, "no docs/results/scaling_<world> logs"
     for world in WORLDS:
         data = load_sweep(RESULTS / f"scaling_{world}")
         assert data.n_skipped == 0, data.skipped
-        for (arch, size), runs in data.runs.groupby(["arch", "size_label"]):
-            assert (arch, size) in SCALING_CONFIGS
-            assert sorted(runs["seed"]) == list(range(20)), (world, arch, size)
+        _, seeds = _complete(data)
+        for key, s in seeds.items():
+            assert key in SCALING_CONFIGS
+            assert s in (list(range(10)), list(range(20))), (world, key, s)
 
 
 @pytest.mark.parametrize("world", WORLDS)
 def test_each_table_scaling_row_is_what_its_logs_give(world):
     data = load_sweep(RESULTS / f"scaling_{world}")
-    stats = step_statistics(data.runs)
+    complete, _ = _complete(data)
+    keep = [key in complete for key in zip(data.runs["arch"], data.runs["size_label"])]
+    data_runs = data.runs[keep]
+    stats = step_statistics(data_runs)
     paper = res_table(world)
     rows = {k: v for k, v in _rows(_section()).items() if k[0] == world}
     assert len(rows) == len(stats), (sorted(rows), len(stats))
     for r in stats.itertuples():
         cells = rows[(world, r.arch_label, r.size_label)]
-        steps = data.runs[(data.runs["arch"] == r.arch) & (data.runs["size_label"] == r.size_label)]["steps"]
+        steps = data_runs[(data_runs["arch"] == r.arch) & (data_runs["size_label"] == r.size_label)]["steps"]
         _, lo, hi = mean_ci(steps)
         [p] = paper[(paper["arch"] == r.arch) & (paper["size_label"] == r.size_label)].itertuples()
         assert cells[3:] == [
