@@ -1,7 +1,9 @@
 """Train one double-DQN agent: ``python -m qdrl_torchrl.train arch=pqc1 layers=36 env=5x5``.
 
-The only place that sees the Hydra config: it checks it (``qdrl_torchrl.config``), fixes the
-seed, makes the run directory and hands the typed ``Config`` to ``training.loop.train``.
+The only place that sees the Hydra config: check -> plan -> loop. It checks the config once
+(``qdrl_torchrl.config``), makes the run plan once (``qdrl_torchrl.plan``), fixes the seed, makes
+the run directory and hands the plan to ``training.loop.train`` (``lockstep=K``: K seeds to
+``training.lockstep.train_group``).
 Rerunning the same command skips a complete run and resumes an interrupted one from its
 checkpoint (an unseeded command: the one run of the same config). Ctrl-C, SIGTERM or SIGUSR2 stops
 after the iteration in progress with a checkpoint (exit 130, 143 or 140); in a SLURM job of a
@@ -25,9 +27,7 @@ from omegaconf import DictConfig, OmegaConf
 from qdrl_torchrl.config import CONF_DIR, ConfigError, check_overrides, to_config
 from qdrl_torchrl.plan import RunPlan, make_plan
 from qdrl_torchrl.quiet import quiet_torchrl
-
-# Keys that do not change what a run computes: a resumed run may differ in them.
-VOLATILE_KEYS = ("progress", "out_dir", "run_dir", "torch_threads")
+from qdrl_torchrl.rundir import VOLATILE_KEYS  # keys a resumed run may change (what it computes does not)
 
 
 def fail(message: str) -> None:
