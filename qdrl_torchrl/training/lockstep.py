@@ -32,6 +32,7 @@ actions), so a stopped group resumes bit-identical to one that was not stopped.
 from __future__ import annotations
 
 import contextlib
+import copy
 import dataclasses
 import sys
 import time
@@ -357,7 +358,7 @@ class Group:
         self.env = MemberEnvs(gym_envs, device=cfg.device)
         for plan, net in zip(plans, nets):  # the single run's loss module, for the member's checkpoint
             spec = _single_action_spec(first.n_actions, cfg.device)
-            shadows.append(make_loss(make_actor(_copy_net(net), spec), spec, gamma=algo.gamma, loss=algo.loss))
+            shadows.append(make_loss(make_actor(copy.deepcopy(net), spec), spec, gamma=algo.gamma, loss=algo.loss))
         self.generators, self.shadows = generators, shadows
         qnet = stack_qnets(first, nets).to(cfg.device)
         # the single run's action spec: the actor's argmax and the loss's gather act on the last
@@ -396,7 +397,7 @@ class Group:
         return {"state": state, "param_groups": full["param_groups"]}
 
     def load_member_optimizer_state(self, k: int, saved: dict) -> None:
-        if not self.optimizer.state:  # built lazily by Adam: create it with one zero step
+        if not self.optimizer.state:  # Adam builds its state at its first step: make it (zeros) to copy into
             full = self.optimizer.state_dict()
             params = [p for group in self.optimizer.param_groups for p in group["params"]]
             full["state"] = {i: {name: (v.clone() if name == "step" else
@@ -423,12 +424,6 @@ def _is_stacked(key: str) -> bool:
 
 def _single_action_spec(n_actions: int, device) -> Categorical:
     return Categorical(n_actions, shape=(), device=device)
-
-
-def _copy_net(net):
-    import copy
-
-    return copy.deepcopy(net)
 
 
 # ----------------------------------------------------------------------------------- evaluation
@@ -600,7 +595,7 @@ def train_group(plans: list[RunPlan], command: str | None = None, on_done=None, 
         _save_member(group, k, m, paths[k], trained_on[k])
         m.done = True
         results[k] = summary_of(m.state, m.plan.config, group.n_params, mode, circuit=group.circuit_counts(k))
-        m.logger.close() if hasattr(m.logger, "close") else None
+        m.logger.close()
         if on_done is not None:
             on_done(m.plan, results[k])
 
@@ -674,8 +669,8 @@ def train_group(plans: list[RunPlan], command: str | None = None, on_done=None, 
                         raise Interrupted(stop.signum, iteration)
     except _Compact:
         left = active()
-        for m in members:
-            m.logger.close() if hasattr(m.logger, "close") else None
+        for k in left:  # the finished members closed theirs
+            members[k].logger.close()
         rest = train_group([plans[k] for k in left], command, on_done, compacted=True)
         for k, result in zip(left, rest):
             results[k] = result
@@ -746,19 +741,22 @@ def _global_rng_of(generator: torch.Generator):
         torch.set_rng_state(saved)
 
 
+class _StateDict:
+    """A part of a member's checkpoint that is already a state dict (its optimizer, its replay)."""
+
+    def __init__(self, state: dict):
+        self._state = state
+
+    def state_dict(self) -> dict:
+        return self._state
+
+
 def _save_member(group: Group, k: int, m: Member, path: Path, trained_on: dict) -> None:
-    group_state = group
-    m.shadow_loss.load_state_dict(group_state.member_loss_state(k))
-
-    class _Part:
-        def __init__(self, state):
-            self._state = state
-
-        def state_dict(self):
-            return self._state
-
+    """Member ``k``'s checkpoint: its networks and optimizer in the single run's layout, its
+    slice of the replay, its episode in progress and its generator as the run's torch RNG."""
+    m.shadow_loss.load_state_dict(group.member_loss_state(k))
     with _global_rng_of(m.generator):
-        ckpt.save_checkpoint(path, loss_module=m.shadow_loss, optimizer=_Part(group.member_optimizer_state(k)),
-                             buffer=_Part(group.buffer.member_state(k)), target_updater=group.target_updater,
+        ckpt.save_checkpoint(path, loss_module=m.shadow_loss, optimizer=_StateDict(group.member_optimizer_state(k)),
+                             buffer=_StateDict(group.buffer.member_state(k)), target_updater=group.target_updater,
                              loop_state=dict(m.state.__dict__),
                              env_snapshot=group.env.members[k].episode_snapshot(), trained_on=trained_on)
