@@ -6,7 +6,7 @@ import json
 
 import pytest
 
-from support import REPO, run_in_process, run_module
+from support import run_in_process, run_module
 
 BAD_INPUT = [
     (["arch=foo"], "unknown arch 'foo'; expected one of nn, pqc, pqc1, pqc3"),
