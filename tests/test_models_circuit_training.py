@@ -11,6 +11,7 @@ from hydra import compose, initialize_config_dir
 
 from qdrl_torchrl.config import CONF_DIR, ConfigError, load_run_config, to_config
 from qdrl_torchrl.models.circuits import circuit_from_config
+from qdrl_torchrl.plan import make_plan
 from qdrl_torchrl.train import run
 
 ANSATZ = """\
@@ -83,19 +84,22 @@ def test_evaluate_rebuilds_the_trained_circuit(trained):
 def test_pqc1_alias_and_generic_pqc_compose_to_the_same_network(conf_dir):
     alias = to_config(compose_in(conf_dir, "arch=pqc1", "layers=36"))
     generic = to_config(compose_in(conf_dir, "arch=pqc", "circuit=pqc1"))
-    assert alias.circuit is None and generic.circuit.name == "pqc1"
+    assert alias.circuit == generic.circuit and generic.circuit.name == "pqc1"  # arch=pqc1 is the circuit
     assert generic.layers == 36  # the paper's 3x3 size of the named circuit
+    assert make_plan(alias).circuit == make_plan(generic).circuit
 
 
 @pytest.mark.parametrize("overrides,message", [
-    (["arch=pqc", "circuit.encoding=w"], "circuit 'pqc1': encoding_axes"),
+    (["arch=pqc", "circuit.encoding=w"], "arch=pqc on env=3x3: encoding_axes"),
     (["arch=pqc", "circuit.entangler=star"], "entangler: expected one of"),
     (["arch=pqc", "circuit.features=diagonal"], "features: expected one of"),
-    (["arch=pqc1", "+circuit=hea"], "circuit=hea does not fit arch=pqc1"),
+    (["arch=pqc1", "circuit=hea"], "circuit=hea needs arch=pqc"),
 ])
 def test_bad_circuit_configs_are_named(conf_dir, overrides, message):
+    """Refused by the config check or, for what only the circuit's builder knows, by the plan
+    (before a run dir exists)."""
     with pytest.raises(ConfigError, match=message):
-        to_config(compose_in(conf_dir, *overrides))
+        make_plan(to_config(compose_in(conf_dir, *overrides)))
 
 
 def test_a_circuit_that_does_not_fit_the_world_writes_no_run_dir(conf_dir, tmp_path):
