@@ -47,7 +47,41 @@ def spec_from_arguments(
     return spec if ro == spec.readout else dataclasses.replace(spec, readout=ro)
 
 
-class ReuploadingPQC(nn.Module):
+class SpecCircuit(nn.Module):
+    """What a circuit module of one spec has whatever its parameters' shape (a single circuit,
+    a stack of members): the spec's sizes, its fixed tensors cast once per dtype and device, and
+    copies and pickles without derived matrices or buffers."""
+
+    n_qubits = property(lambda self: self.spec.n_qubits, doc="``Q``.")
+    n_layers = property(lambda self: self.spec.n_layers, doc="``L``.")
+    n_features = property(lambda self: self.spec.n_features, doc="Observation length.")
+    n_actions = property(lambda self: self.spec.n_actions, doc="Number of Q-values.")
+
+    def __getstate__(self):
+        state = self.__dict__.copy()
+        state["_cache"] = None  # never copy/pickle derived matrices or buffers
+        state["_cast"] = {}
+        state["workspaces"] = sim.BufferPool()
+        return state
+
+    # ----------------------------------------------------------------------------------------
+    def _fixed(self) -> dict:
+        """The spec's fixed tensors in the parameters' dtype and device (cast once, from float64)."""
+        key = (self.theta.dtype, self.theta.device)
+        t = self._cast.get(key)
+        if t is None:
+            dtype, device = key
+            if self._plan is not None:
+                t = self._plan.cast(dtype, device)
+            else:
+                t = {"readout": self._readout.to(device=device, dtype=dtype),
+                     "entangler": self._entangler.cast(dtype, device)}
+            t["features"] = self._features.to(device)
+            self._cast[key] = t
+        return t
+
+
+class ReuploadingPQC(SpecCircuit):
     r"""Data re-uploading parameterized quantum circuit as a Q-function ``s -> Q(s, .)``.
 
     The circuit is the spec's (see :mod:`qdrl_torchrl.models.circuits` for the maths):
@@ -187,10 +221,6 @@ class ReuploadingPQC(nn.Module):
             spec = spec_from_arguments(spec, n_layers, encoding, None, n_actions)
         return spec.n_parameters()
 
-    n_qubits = property(lambda self: self.spec.n_qubits, doc="``Q``.")
-    n_layers = property(lambda self: self.spec.n_layers, doc="``L``.")
-    n_features = property(lambda self: self.spec.n_features, doc="Observation length.")
-    n_actions = property(lambda self: self.spec.n_actions, doc="Number of Q-values.")
 
     def extra_repr(self) -> str:
         s = self.spec
@@ -198,28 +228,6 @@ class ReuploadingPQC(nn.Module):
                 f"n_features={s.n_features}, n_actions={s.n_actions}, backend={self.backend!r}, "
                 f"method={self.method!r}")
 
-    def __getstate__(self):
-        state = self.__dict__.copy()
-        state["_cache"] = None  # never copy/pickle derived matrices or buffers
-        state["_cast"] = {}
-        state["workspaces"] = sim.BufferPool()
-        return state
-
-    # ----------------------------------------------------------------------------------------
-    def _fixed(self) -> dict:
-        """The spec's fixed tensors in the parameters' dtype and device (cast once, from float64)."""
-        key = (self.theta.dtype, self.theta.device)
-        t = self._cast.get(key)
-        if t is None:
-            dtype, device = key
-            if self._plan is not None:
-                t = self._plan.cast(dtype, device)
-            else:
-                t = {"readout": self._readout.to(device=device, dtype=dtype),
-                     "entangler": self._entangler.cast(dtype, device)}
-            t["features"] = self._features.to(device)
-            self._cast[key] = t
-        return t
 
     def _layer_theta(self) -> tuple[torch.Tensor | None, torch.Tensor]:
         """``(theta_0 or None, theta of layers 1..L)``."""

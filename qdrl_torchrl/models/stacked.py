@@ -12,7 +12,7 @@ from torch import nn
 
 from qdrl_torchrl.models import simulator as sim
 from qdrl_torchrl.models.circuits import CircuitSpec
-from qdrl_torchrl.models.pqc import AUTO_DENSE_MAX_QUBITS, BACKENDS, METHODS, ReuploadingPQC, is_transformed
+from qdrl_torchrl.models.pqc import AUTO_DENSE_MAX_QUBITS, BACKENDS, METHODS, ReuploadingPQC, SpecCircuit, is_transformed
 from qdrl_torchrl.models.simulator.common import entangler_permutation, readout_matrix
 
 __all__ = ["StackedReuploadingPQC"]
@@ -20,7 +20,7 @@ __all__ = ["StackedReuploadingPQC"]
 PARAMETER_NAMES = ("theta", "input_scale", "output_scale")
 
 
-class StackedReuploadingPQC(nn.Module):
+class StackedReuploadingPQC(SpecCircuit):
     r"""K :class:`~qdrl_torchrl.models.pqc.ReuploadingPQC` of one spec as one module: member
     ``k`` is the circuit ``U_k(s)`` of its own parameters, and one call evaluates every member
     on its own batch.
@@ -174,10 +174,6 @@ class StackedReuploadingPQC(nn.Module):
         """Every member as a single module (:meth:`member`), in order."""
         return [self.member(k) for k in range(self.n_members)]
 
-    n_qubits = property(lambda self: self.spec.n_qubits, doc="``Q``.")
-    n_layers = property(lambda self: self.spec.n_layers, doc="``L``.")
-    n_features = property(lambda self: self.spec.n_features, doc="Observation length.")
-    n_actions = property(lambda self: self.spec.n_actions, doc="Number of Q-values.")
 
     def extra_repr(self) -> str:
         s = self.spec
@@ -185,28 +181,6 @@ class StackedReuploadingPQC(nn.Module):
                 f"n_layers={s.n_layers}, n_features={s.n_features}, n_actions={s.n_actions}, "
                 f"backend={self.backend!r}, method={self.method!r}")
 
-    def __getstate__(self):
-        state = self.__dict__.copy()
-        state["_cache"] = None  # never copy/pickle derived matrices or buffers
-        state["_cast"] = {}
-        state["workspaces"] = sim.BufferPool()
-        return state
-
-    # ----------------------------------------------------------------------------------------
-    def _fixed(self) -> dict:
-        """The spec's fixed tensors in the parameters' dtype and device (cast once, from float64)."""
-        key = (self.theta.dtype, self.theta.device)
-        t = self._cast.get(key)
-        if t is None:
-            dtype, device = key
-            if self._plan is not None:
-                t = self._plan.cast(dtype, device)
-            else:
-                t = {"readout": self._readout.to(device=device, dtype=dtype),
-                     "entangler": self._entangler.cast(dtype, device)}
-            t["features"] = self._features.to(device)
-            self._cast[key] = t
-        return t
 
     def expectations(self, x: torch.Tensor) -> torch.Tensor:
         """Readout expectations ``(K, B, n_actions)`` of observations ``x (K, B, n_features)``
