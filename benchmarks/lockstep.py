@@ -22,32 +22,17 @@ import tempfile
 import time
 from pathlib import Path
 
-import numpy as np
 import torch
 from hydra import compose, initialize_config_dir
 
 from qdrl_torchrl.config import CONF_DIR, to_config
 from qdrl_torchrl.plan import make_plan
 from qdrl_torchrl.rundir import read_scalars
-from qdrl_torchrl.training.environments import make_gym_env
 from qdrl_torchrl.training.lockstep import train_group
 from qdrl_torchrl.training.loop import train
+from train_step import bare_env_ms  # benchmarks/ is the script's directory
 
 ARCHES = {"nn": "+model=nn-256x128", "pqc1": "+model=pqc1-L36", "pqc3": "+model=pqc3-L24"}
-
-
-def bare_cpu_ms(kind: str, gym_id: str, steps: int = 2000) -> float:
-    """CPU ms of one gymnasium step with random actions (resets included)."""
-    env = make_gym_env(kind, gym_id, max_episode_steps=200)
-    env.reset(seed=0)
-    rng = np.random.default_rng(0)
-    t0 = time.process_time()
-    for _ in range(steps):
-        _, _, term, trunc, _ = env.step(int(rng.integers(env.action_space.n)))
-        if term or trunc:
-            env.reset()
-    env.close()
-    return (time.process_time() - t0) / steps * 1e3
 
 
 def plans_for(world: str, arch: str, iterations: int, seeds: list[int], root: Path) -> list:
@@ -83,7 +68,7 @@ def measure(world: str, arch: str, iterations: int, members: int) -> dict:
         # the members share the process: each one's cpu_s is the group's
         member_s = cpu_per_1000(group[0].run_dir) / members
     kind, gym_id = single.config.env.kind, single.config.env.gym_id
-    bare_s = statistics.median(bare_cpu_ms(kind, gym_id) for _ in range(3))
+    bare_s = statistics.median(bare_env_ms(kind, gym_id, clock=time.process_time) for _ in range(3))
     return {"world": world, "arch": arch, "single_s": single_s, "member_s": member_s, "bare_s": bare_s}
 
 

@@ -41,17 +41,18 @@ ARCHES = {"nn": "+model=nn-256x128", "pqc1": "+model=pqc1-L36", "pqc3": "+model=
 DYNAMIC = {"nn": "+model=nn-256x128", "pqc1": "+model=pqc1-L24", "pqc3": "+model=pqc3-L16"}
 
 
-def bare_env_ms(kind: str, gym_id: str, steps: int = 2000) -> float:
+def bare_env_ms(kind: str, gym_id: str, steps: int = 2000, clock=time.perf_counter) -> float:
+    """ms of one gymnasium step with random actions (resets included), by ``clock``."""
     env = make_gym_env(kind, gym_id, max_episode_steps=200)
     env.reset(seed=0)
     rng = np.random.default_rng(0)
-    t0 = time.perf_counter()
+    t0 = clock()
     for _ in range(steps):
         _, _, term, trunc, _ = env.step(int(rng.integers(env.action_space.n)))
         if term or trunc:
             env.reset()
     env.close()
-    return (time.perf_counter() - t0) / steps * 1e3
+    return (clock() - t0) / steps * 1e3
 
 
 def config_for(world: str, arch: str, iterations: int):
