@@ -135,6 +135,35 @@ def test_empty_and_missing_roots(tmp_path):
         load_sweep(tmp_path / "nope")
 
 
+def test_several_roots_read_as_one_sweep_and_a_copy_in_both_counts_once(sweep, tmp_path):
+    import shutil
+
+    other = tmp_path / "extension"
+    other.mkdir()
+    shutil.copytree(sweep / "static/3x3/3x3-nn-16x8-seed0", other / "3x3-nn-16x8-seed0")  # the same run again
+    shutil.copytree(sweep / "static/4x4/4x4-nn-256x128-seed1", other / "runs" / "4x4-nn-256x128-seed7")
+    cfg = other / "runs" / "4x4-nn-256x128-seed7" / "config.yaml"  # a new seed (7), otherwise the same
+    cfg.write_text(cfg.read_text().replace("seed: 1", "seed: 7"))
+    for name in ("summary.json", "meta.json"):
+        f = other / "runs" / "4x4-nn-256x128-seed7" / name
+        f.write_text(f.read_text().replace('"seed": 1', '"seed": 7'))
+    (other / "runs" / "4x4-nn-256x128-seed7" / "scalars" / "eval" / "goals.csv").write_text("0,0\n")
+
+    one = load_sweep(sweep)
+    both = load_sweep([sweep, other])
+    assert len(both.runs) == len(one.runs) + 1 and both.roots == (sweep, other)
+    new = both.runs[both.runs["seed"] == 7]
+    assert new["run_id"].tolist() == [f"{other.as_posix()}/runs/4x4-nn-256x128-seed7"]
+    assert set(both.evals["run_id"]) == set(both.runs["run_id"])  # evals carry the same ids
+    dup = both.skipped[both.skipped["status"] == "duplicate"]
+    assert dup["run_id"].tolist() == [f"{other.as_posix()}/3x3-nn-16x8-seed0"]
+    assert f"{sweep.as_posix()}/static/3x3/3x3-nn-16x8-seed0" in dup["reason"].iloc[0]
+    assert f"from {sweep}, {other}" in both.describe()
+    assert len(load_sweep([sweep, sweep / "static"]).runs) == len(one.runs)  # nested: read once
+    with pytest.raises(FileNotFoundError, match="nope is not a directory"):
+        load_sweep([sweep, tmp_path / "nope"])
+
+
 def test_run_with_only_config_is_broken(tmp_path):
     d = tmp_path / "3x3-nn-8x8-seed0"
     d.mkdir()

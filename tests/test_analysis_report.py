@@ -117,6 +117,19 @@ def test_cli_partly_broken_root_succeeds(sweep, tmp_path, capsys):
     assert "23 runs loaded" in capsys.readouterr().out
 
 
+def test_cli_report_on_two_roots_reads_them_as_one_sweep(sweep, tmp_path, capsys):
+    (tmp_path / "ext").mkdir()
+    write_run(tmp_path / "ext", "4x4", "nn", "256x128", 2, [-5, 11.5], units=[256, 128], params=34307,
+              eval_every=1000, max_iterations=4000, threshold=11.0)
+    assert main(["report", str(sweep), str(tmp_path / "ext"), "--out", str(tmp_path / "out")]) == 0
+    assert f"24 runs loaded from {sweep}, {tmp_path / 'ext'}" in capsys.readouterr().out
+    res4 = (tmp_path / "out" / "tables" / "res4.md").read_text()
+    # the 4x4 NN row counts seeds 0 and 1 (2,000 and 3,000 steps) and the new seed 2 (1,000)
+    assert "| 3/3      | 2,000  | 2,000    | 1,000 | 3,000 |" in res4
+    assert main(["report", str(sweep), str(tmp_path / "nope"), "--out", str(tmp_path / "o")]) == 1
+    assert "nope is not a directory" in capsys.readouterr().err and not (tmp_path / "o").exists()
+
+
 def test_cli_entry_point(tmp_path):
     """``python -m qdrl_torchrl.analysis`` as a user runs it (empty root: message, exit 1)."""
     p = subprocess.run([sys.executable, "-m", "qdrl_torchrl.analysis", "report", str(tmp_path), "--out",

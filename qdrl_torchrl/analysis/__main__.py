@@ -1,5 +1,5 @@
-"""Command line: ``python -m qdrl_torchrl.analysis report <sweep_root> --out <dir>``, ``... summary
-<sweep_root>`` and ``... plot <run_dir>`` (redraws the run's ``curve.png``); ``--help`` on each.
+"""Command line: ``python -m qdrl_torchrl.analysis report <sweep_root>... --out <dir>``, ``... summary
+<sweep_root>...`` (several roots are read as one sweep) and ``... plot <run_dir>`` (redraws the run's ``curve.png``); ``--help`` on each.
 
 Exit status: 0 on success, 1 when the sweep root holds no usable run or does not exist (a
 one-line message on stderr, no traceback), 2 on bad arguments.
@@ -20,12 +20,13 @@ def main(argv: list[str] | None = None) -> int:
                     description="Tables and figures of a qdrl_torchrl sweep, from its logs.")
     sub = parser.add_subparsers(dest="command", required=True)
     rp = sub.add_parser("report", help="write every table (md + tex) and figure (png + pdf)")
-    rp.add_argument("sweep_root", help="directory holding run directories at any depth")
+    rp.add_argument("sweep_root", nargs="+",
+                    help="directory holding run directories at any depth (several: read as one sweep)")
     rp.add_argument("--out", required=True, help="output directory (created)")
     rp.add_argument("--include-incomplete", action="store_true",
                     help="keep runs without summary.json (curves only; no step statistics)")
     sp = sub.add_parser("summary", help="print how many runs load and why others were skipped")
-    sp.add_argument("sweep_root")
+    sp.add_argument("sweep_root", nargs="+")
     pp = sub.add_parser("plot", help="draw a run's learning curve (default: <run_dir>/curve.png)")
     pp.add_argument("run_dir", help="the run directory")
     pp.add_argument("--out", default=None, help="the image to write (default <run_dir>/curve.png)")

@@ -36,6 +36,7 @@ import os
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
@@ -126,7 +127,8 @@ _RUN_NAME = re.compile(r"^(?P<env>[^-]+)-(?P<arch>[A-Za-z0-9_]+)-(?P<size>.+)-se
 
 @dataclass
 class SweepData:
-    """What :func:`load_sweep` found under one sweep root."""
+    """What :func:`load_sweep` found under its sweep root (or roots: ``root`` is then the first,
+    ``roots`` all of them in the order given)."""
 
     root: Path
     runs: pd.DataFrame
@@ -134,6 +136,10 @@ class SweepData:
     skipped: pd.DataFrame = field(
         default_factory=lambda: pd.DataFrame(columns=["run_id", "run_dir", "status", "reason"])
     )
+    roots: tuple[Path, ...] = ()
+
+    def __post_init__(self):
+        self.roots = tuple(self.roots) or (self.root,)
 
     @property
     def n_skipped(self) -> int:
@@ -142,7 +148,7 @@ class SweepData:
     def describe(self, details: bool = False) -> str:
         """One line: how many runs were loaded and how many skipped, by status; with ``details``,
         then one line per skipped run directory with its reason."""
-        msg = f"{len(self.runs)} runs loaded from {self.root}"
+        msg = f"{len(self.runs)} runs loaded from {', '.join(map(str, self.roots))}"
         if self.n_skipped:
             counts = self.skipped["status"].value_counts()
             parts = ", ".join(f"{n} {s}" for s, n in counts.items())
@@ -492,26 +498,44 @@ def _copy_keys(run_dir: Path, row: dict) -> list[tuple]:
     return keys
 
 
-def load_sweep(root: str | Path, include_incomplete: bool = False) -> SweepData:
-    """Load every run directory below ``root``.
+def load_sweep(root: str | Path | Sequence[str | Path], include_incomplete: bool = False) -> SweepData:
+    """Load every run directory below ``root``, or below each of several roots (a list: one
+    table from, say, a sweep's first seeds and the sweep that extended them; a run id is then
+    ``<root as given>/<path below it>``).
 
     Never raises for bad runs: each run directory left out goes to ``skipped`` with its status
     and reason: ``broken`` (a file that does not read, nothing logged), ``inconsistent`` (a
     summary that contradicts its CSVs, config or name: :func:`check_summary`), ``duplicate`` (a
     copy of a run already loaded: same config and seed, or identical CSVs; a run counts once)
     and, unless ``include_incomplete``, ``incomplete`` (no ``summary.json``).
-    Raises ``FileNotFoundError`` only when ``root`` is not a directory.
+    A copy found under two roots counts once, like a copy under one.
+    Raises ``FileNotFoundError`` only when a root is not a directory (before reading anything).
     """
-    root = Path(root)
-    if not root.is_dir():
-        raise FileNotFoundError(f"sweep root {root} is not a directory")
+    roots = [Path(root)] if isinstance(root, (str, os.PathLike)) else [Path(r) for r in root]
+    several = len(roots) > 1
+    if not roots:
+        raise FileNotFoundError("no sweep root given: expected at least one directory")
+    for r in roots:
+        if not r.is_dir():
+            raise FileNotFoundError(f"sweep root {r} is not a directory")
     rows, evals, skipped = [], [], []
     seen: dict[tuple, str] = {}
     loaded = []
-    for d in find_run_dirs(root):
-        rid = d.relative_to(root).as_posix() if d != root else d.name
+    found, listed = [], set()
+    for r in roots:  # nested or repeated roots: a directory is read once, under the first root
+        for d in find_run_dirs(r):
+            if d.resolve() not in listed:
+                listed.add(d.resolve())
+                found.append((r, d))
+    for r, d in found:
+        rid = d.relative_to(r).as_posix() if d != r else d.name
+        if several:
+            rid = f"{r.as_posix()}/{rid}"
         try:
-            row, ev = load_run_record(d, root)
+            row, ev = load_run_record(d, r)
+            if several:
+                row["run_id"] = rid
+                ev["run_id"] = rid
         except Inconsistent as e:
             skipped.append({"run_id": rid, "run_dir": str(d), "status": "inconsistent", "reason": str(e)})
             continue
@@ -543,7 +567,7 @@ def load_sweep(root: str | Path, include_incomplete: bool = False) -> SweepData:
     sk = pd.DataFrame(skipped, columns=["run_id", "run_dir", "status", "reason"])
     if len(sk):
         sk = sk.sort_values("run_id", kind="stable").reset_index(drop=True)
-    return SweepData(root=root, runs=runs, evals=ev, skipped=sk)
+    return SweepData(root=roots[0], runs=runs, evals=ev, skipped=sk, roots=tuple(roots))
 
 
 def _order(runs: pd.DataFrame) -> pd.DataFrame:

@@ -11,6 +11,7 @@ Layout written by :func:`build_report` (``out``)::
 """
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -69,14 +70,17 @@ def _thresholds(runs: pd.DataFrame) -> dict[str, float]:
     return t.to_dict()
 
 
-def build_report(sweep_root: str | Path, out: str | Path, include_incomplete: bool = False) -> Report:
-    """Load ``sweep_root``, write every table (Markdown + LaTeX) and figure (PNG + PDF) to ``out``.
+def build_report(sweep_root: str | Path | Sequence[str | Path], out: str | Path,
+                 include_incomplete: bool = False) -> Report:
+    """Load ``sweep_root`` (one directory, or a list of them read as one sweep: see
+    :func:`~qdrl_torchrl.analysis.loading.load_sweep`), write every table (Markdown + LaTeX) and
+    figure (PNG + PDF) to ``out``.
 
     Raises :class:`EmptySweepError` when no usable run is found (with counts of what was
     skipped and why), ``FileNotFoundError`` when ``sweep_root`` is not a directory.
     """
-    root = Path(sweep_root)
-    data = load_sweep(root, include_incomplete=include_incomplete)
+    data = load_sweep(sweep_root, include_incomplete=include_incomplete)
+    root = ", ".join(map(str, data.roots))
     if data.runs.empty:
         msg = f"no usable runs under {root}: {data.describe()}."
         if data.n_skipped:
