@@ -236,3 +236,55 @@ def test_compare_steps_by_hand():
     same = compare_steps([1.0, 2, 3], [1.0, 2, 3])
     assert same["diff"] == 0 and same["welch_p"] == pytest.approx(1.0) and same["mw_u"] == 4.5
     assert math.isnan(compare_steps([1.0], [2.0, 3])["welch_p"])
+
+
+def test_circuit_executions_counted_derived_and_restarted(tmp_path):
+    """Counted runs give their summary's counts; runs from before the counters, and one whose
+    logged counts fell at a resume, get learning counts derived from their iterations."""
+    import json
+
+    import yaml
+
+    from qdrl_torchrl.analysis import execution_statistics, executions_table
+    try:
+        from analysis_fixtures import write_run
+    except ImportError:
+        from tests.analysis_fixtures import write_run
+
+    common = dict(layers=24, params=444, eval_every=1000, max_iterations=4000, threshold=10.5)
+    dirs = [write_run(tmp_path, "3x3", "pqc3", "L24", seed, rewards, **common)
+            for seed, rewards in enumerate([[-4, 11], [-4, -3, 11], [-4, -3, -2, 11], [-4, -3, -2, -1, 0]])]
+    for d in dirs:  # the batch the derivation needs
+        cfg = yaml.safe_load((d / "config.yaml").read_text())
+        (d / "config.yaml").write_text(yaml.safe_dump({**cfg, "algo": {"batch_size": 64}}))
+    counted = {"executions_act": 2001, "executions_eval": 300, "executions_learn": 2000 * 192,
+               "executions_learn_parameter_shift": 2000 * 56640, "executions_total": 2001 + 300 + 2000 * 192,
+               "shots_total": 0, "shots_total_parameter_shift": 0}
+    summary = json.loads((dirs[1] / "summary.json").read_text())
+    (dirs[1] / "summary.json").write_text(json.dumps({**summary, "circuit": counted}))
+    (dirs[1] / "scalars" / "circuit").mkdir()
+    (dirs[1] / "scalars" / "circuit" / "executions_total.csv").write_text("1000,1000\n2000,386301\n")
+    summary = json.loads((dirs[2] / "summary.json").read_text())  # restarted: its counts miss the start
+    (dirs[2] / "summary.json").write_text(json.dumps({**summary, "circuit": {**counted, "executions_learn": 5}}))
+    (dirs[2] / "scalars" / "circuit").mkdir()
+    (dirs[2] / "scalars" / "circuit" / "executions_total.csv").write_text("1000,9000\n2000,100\n3000,900\n")
+
+    runs = load_sweep(tmp_path).runs
+    assert runs["counts_restarted"].tolist() == [False, False, True, False]
+    assert runs["executions_learn"].tolist()[:2] == [pytest.approx(math.nan, nan_ok=True), 2000 * 192]
+    ex = execution_statistics(runs)
+    [row] = ex.to_dict("records")
+    assert (row["n_runs"], row["n_solved"], row["source"]) == (4, 3, "counted + derived")
+    # solved runs: 1000 (derived), 2000 (counted), 3000 (derived: its counts restarted)
+    assert row["executions_learn"] == pytest.approx((1000 + 2000 + 3000) * 192 / 3)
+    assert row["executions_learn_parameter_shift"] == pytest.approx((1000 + 2000 + 3000) * 56640 / 3)
+    assert row["executions_act"] == pytest.approx((1001 + 2001 + 3001) / 3)
+    assert math.isnan(row["executions_eval"])  # two solved runs never counted it
+    md = executions_table(ex).to_markdown()
+    assert "| 3x3     | PQC-3   | L=24      | 444     | 4      | 3        | counted + derived |" in md
+    assert "3.84e+05" in md and "1.13e+08" in md
+
+    summary = json.loads((dirs[1] / "summary.json").read_text())
+    (dirs[1] / "summary.json").write_text(json.dumps({**summary, "circuit": {**counted, "executions_act": -1}}))
+    data = load_sweep(tmp_path)
+    assert "circuit.executions_act = -1; expected an int >= 0" in data.skipped["reason"].iloc[0]

@@ -172,15 +172,18 @@ def test_a_member_in_a_group_equals_it_alone_in_a_group_of_one(tmp_path):
 
 
 @pytest.mark.slow
-def test_a_group_stopped_mid_run_resumes_to_the_csvs_of_one_not_stopped(tmp_path):
-    model = MODELS["nn"]
+@pytest.mark.parametrize("arch", sorted(MODELS))
+def test_a_group_stopped_mid_run_resumes_to_the_csvs_of_one_not_stopped(tmp_path, arch):
+    # a PQC's circuit/* counts too: the resumed members go on from their checkpoints' counts
+    model = MODELS[arch]
     overrides = [*TINY, *model, "max_iterations=400", "seed=0", "lockstep=2"]
     env = {**os.environ, "PYTHONUNBUFFERED": "1"}
     base = [sys.executable, "-m", "qdrl_torchrl.train", *overrides]
     subprocess.run([*base, f"out_dir={tmp_path / 'whole'}"], check=True, env=env, capture_output=True)
     stopped = subprocess.Popen([*base, f"out_dir={tmp_path / 'stopped'}"], env=env, stdout=subprocess.PIPE,
                                stderr=subprocess.STDOUT, text=True)
-    checkpoints = [tmp_path / "stopped" / f"3x3-nn-16x16-seed{s}" / "checkpoint.pt" for s in (0, 1)]
+    label = "nn-16x16" if arch == "nn" else "pqc1-L3"
+    checkpoints = [tmp_path / "stopped" / f"3x3-{label}-seed{s}" / "checkpoint.pt" for s in (0, 1)]
     deadline = time.monotonic() + 300
     while not all(p.is_file() for p in checkpoints) and time.monotonic() < deadline and stopped.poll() is None:
         time.sleep(0.2)
@@ -188,11 +191,14 @@ def test_a_group_stopped_mid_run_resumes_to_the_csvs_of_one_not_stopped(tmp_path
     out, _ = stopped.communicate(timeout=300)
     assert stopped.returncode == 143, out
     assert "resume with" in out
-    assert not any((tmp_path / "stopped" / f"3x3-nn-16x16-seed{s}" / "summary.json").exists() for s in (0, 1))
+    assert not any((tmp_path / "stopped" / f"3x3-{label}-seed{s}" / "summary.json").exists() for s in (0, 1))
     subprocess.run([*base, f"out_dir={tmp_path / 'stopped'}"], check=True, env=env, capture_output=True)
     for s in (0, 1):
-        name = f"3x3-nn-16x16-seed{s}"
+        name = f"3x3-{label}-seed{s}"
         _assert_same_scalars(tmp_path / "whole" / name, tmp_path / "stopped" / name)
+        whole, stopped_summary = (json.loads((tmp_path / d / name / "summary.json").read_text())
+                                  for d in ("whole", "stopped"))
+        assert whole.get("circuit") == stopped_summary.get("circuit") and ("circuit" in whole) == (arch != "nn")
         meta = json.loads((tmp_path / "stopped" / name / "meta.json").read_text())
         assert len(meta["resumes"]) == 1
 

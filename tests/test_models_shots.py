@@ -299,6 +299,11 @@ def test_execution_counts_of_a_dqn_loss_and_an_nn():
     # online on s (with gradient), online on s' and target on s' (detached parameters)
     assert c["executions_learn"] == 3 * 8
     assert c["executions_learn_parameter_shift"] == 3 * 8 + 2 * 8 * (3 * 3 * 3 + 2 * 3)
+    # the analysis derives these from a kept run's iterations (runs logged before the counters)
+    from qdrl_torchrl.models.shots import update_executions
+
+    per_update = update_executions(module.spec, 8)
+    assert per_update == {k: c[k] for k in per_update}
     assert c["shots_total"] == 0  # exact expectation values
     assert execution_counts(make_qnet("nn", 3, 3, units=[4, 4])[0]) == {}
 

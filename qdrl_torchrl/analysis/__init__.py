@@ -27,6 +27,7 @@ from .statistics import (
     compare_steps,
     curve_band,
     dynamic_statistics,
+    execution_statistics,
     mean_ci,
     scaling_statistics,
     step_statistics,
@@ -37,6 +38,7 @@ from .tables import (
     Table,
     dyn_stats_comparison_table,
     dyn_stats_table,
+    executions_table,
     results_comparison_table,
     results_table,
     scaling_comparison_table,
@@ -47,9 +49,10 @@ from .tables import (
 __all__ = [
     "EVAL_COLUMNS", "RUN_COLUMNS", "SweepData", "check_summary", "find_run_dirs", "load_run_record", "load_sweep",
     "notebook_sweep_root", "parse_run_name", "read_scalar_csv", "read_run_scalars", "size_label",
-    "best_configurations", "carry_forward", "compare_steps", "curve_band", "dynamic_statistics", "mean_ci",
+    "best_configurations", "carry_forward", "compare_steps", "curve_band", "dynamic_statistics",
+    "execution_statistics", "mean_ci",
     "scaling_statistics", "step_statistics", "t_quantile", "wallclock_statistics",
-    "Table", "dyn_stats_comparison_table", "dyn_stats_table", "results_comparison_table",
+    "Table", "dyn_stats_comparison_table", "dyn_stats_table", "executions_table", "results_comparison_table",
     "results_table", "scaling_comparison_table", "scaling_table", "wallclock_table",
     "build_report", "EmptySweepError",
 ]

@@ -107,7 +107,12 @@ RUN_COLUMNS = [
     "train_s_per_1k",  # (time/env_s + time/learn_s) per 1,000 iterations (NaN if not logged)
     "eval_s_per_1k",  # time/eval_s per 1,000 iterations (NaN if not logged)
     "cpu_s_per_1k",  # the process's CPU seconds (summary, else time/cpu_s) per 1,000 iterations
-    "solved_threshold", "eval_every", "eval_episodes", "eval_mode",
+    "solved_threshold", "eval_every", "eval_episodes", "eval_mode", "batch_size",
+    # a PQC run's circuit executions and shots as it counted them (summary.json "circuit"; NaN
+    # for an NN and for runs from before the counters): see CIRCUIT_COUNTS
+    "executions_act", "executions_eval", "executions_learn", "executions_learn_parameter_shift",
+    "shots_total", "shots_total_parameter_shift",
+    "counts_restarted",  # True: the logged counts fell at a resume, so the counted columns are NaN
     "n_evals",  # evaluation points logged
     "python_version", "torch_version", "torchrl_version", "started",
     "git_commit",  # the commit the run started on (meta.json code.git_commit)
@@ -115,6 +120,10 @@ RUN_COLUMNS = [
 ]
 
 #: Columns of :attr:`SweepData.evals` (one row per run and evaluation step).
+#: The counts of summary.json's ``circuit`` (``models.shots.COUNT_KEYS``) kept as run columns.
+CIRCUIT_COUNTS = ("executions_act", "executions_eval", "executions_learn", "executions_learn_parameter_shift",
+                  "shots_total", "shots_total_parameter_shift")
+
 EVAL_COLUMNS = [
     "run_id", "env", "arch", "arch_label", "size_label", "params", "seed", "status",
     "step",  # training iteration of the evaluation
@@ -337,7 +346,7 @@ def check_summary(record: RunRecord, threshold: float | None, max_iterations: An
 
 EVAL_SCALARS = {col: col for col in ("reward_mean", "reward_std", "goals", "episode_length_mean")}
 _READ = (*(f"eval/{n}" for n in EVAL_SCALARS), "time/wall_s", "time/env_s", "time/learn_s", "time/eval_s",
-         "time/cpu_s")
+         "time/cpu_s", "circuit/executions_total")
 
 
 def load_run_record(run_dir: str | Path, root: str | Path | None = None) -> tuple[dict, pd.DataFrame]:
@@ -404,6 +413,14 @@ def load_run_record(run_dir: str | Path, root: str | Path | None = None) -> tupl
 
     evals = _evals_frame(scalars, wall)
     versions = m.versions or {}
+    counts = _circuit_counts(s.extra.get("circuit"))
+    logged = scalars.get("circuit/executions_total")
+    # a cumulative count that falls was restarted (a resume that did not carry it, before the
+    # checkpoints held the counts): the summary's counts then miss the work before the restart
+    restarted = logged is not None and bool((np.diff(logged.to_numpy()) < 0).any())
+    if restarted:
+        counts = {}
+    algo = c.raw.get("algo") if isinstance(c.raw.get("algo"), dict) else {}
     row = {
         "run_id": run_dir.relative_to(root).as_posix() if run_dir != root else run_dir.name,
         "run_dir": str(run_dir.resolve()),
@@ -436,6 +453,9 @@ def load_run_record(run_dir: str | Path, root: str | Path | None = None) -> tupl
         "eval_every": _num(c.eval_every),
         "eval_episodes": _num(c.eval_episodes),
         "eval_mode": _first(m.eval_mode, s.eval_mode),
+        "batch_size": _num(algo.get("batch_size")),
+        **{k: _num(counts.get(k)) for k in CIRCUIT_COUNTS},
+        "counts_restarted": restarted,
         "n_evals": len(evals),
         "python_version": versions.get("python"),
         "torch_version": versions.get("torch"),
@@ -447,6 +467,18 @@ def load_run_record(run_dir: str | Path, root: str | Path | None = None) -> tupl
     for col in reversed(["run_id", "env", "arch", "arch_label", "size_label", "params", "seed", "status"]):
         evals.insert(0, col, row[col])
     return row, evals[EVAL_COLUMNS]
+
+
+def _circuit_counts(circuit: Any) -> dict:
+    """summary.json's ``circuit`` (absent: ``{}``), each count checked to be an int >= 0."""
+    if circuit is None:
+        return {}
+    if not isinstance(circuit, dict):
+        raise ValueError(f"summary.json: circuit = {circuit!r}; expected an object of counts")
+    for k, v in circuit.items():
+        if isinstance(v, bool) or not isinstance(v, int) or v < 0:
+            raise ValueError(f"summary.json: circuit.{k} = {v!r}; expected an int >= 0")
+    return circuit
 
 
 def _evals_frame(scalars: dict[str, pd.Series], wall: pd.Series | None) -> pd.DataFrame:

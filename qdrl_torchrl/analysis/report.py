@@ -6,7 +6,8 @@ Layout written by :func:`build_report` (``out``)::
     runs.csv, evals.csv       the tidy DataFrames (one row per run / per run and eval step)
     skipped.csv               run directories left out, with the reason
     tables/<name>.md, .tex    res3 res4 res5 (+ _vs_paper), scaling (+ _vs_paper),
-                              dyn_stats (+ _vs_paper), wallclock -- those the sweep has data for
+                              dyn_stats (+ _vs_paper), wallclock, executions (PQC runs) -- those
+                              the sweep has data for
     figures/<name>.png, .pdf  box, best_20, dyn_res
 """
 from __future__ import annotations
@@ -62,6 +63,9 @@ def build_tables(data: SweepData) -> dict[str, tables.Table]:
     wc = statistics.wallclock_statistics(runs)
     if len(wc):
         out["wallclock"] = tables.wallclock_table(wc)
+    ex = statistics.execution_statistics(runs)
+    if len(ex):
+        out["executions"] = tables.executions_table(ex)
     return out
 
 

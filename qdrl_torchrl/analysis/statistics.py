@@ -38,6 +38,7 @@ __all__ = [
     "curve_band",
     "dynamic_statistics",
     "wallclock_statistics",
+    "execution_statistics",
     "order_configs",
 ]
 
@@ -305,5 +306,65 @@ def wallclock_statistics(runs: pd.DataFrame) -> pd.DataFrame:
             "s_per_1k": g["s_per_1k"].mean(), "s_per_1k_std": g["s_per_1k"].std(ddof=0),
             "train_s_per_1k": g["train_s_per_1k"].mean(), "eval_s_per_1k": g["eval_s_per_1k"].mean(),
             "cpu_s_per_1k": g["cpu_s_per_1k"].mean(), "total_hours": g["wall_time_s"].sum() / 3600.0,
+        })
+    return order_configs(pd.DataFrame(rows, columns=cols))
+
+
+def _derived_per_update(arch: str, layers: float, env: str, batch_size: float) -> dict[str, int] | None:
+    """Executions of one update of a paper circuit in a pose world (3 features, 3 actions), for
+    runs logged before the counters; None where that cannot be known (a user's circuit, the
+    lidar world, a missing size or batch)."""
+    from qdrl_torchrl.envs.robot import WHEEL_VELOCITIES
+    from qdrl_torchrl.envs.worlds import WORLDS
+    from qdrl_torchrl.models.circuits import circuit_names, get_circuit
+    from qdrl_torchrl.models.shots import update_executions
+
+    world = WORLDS.get(env)
+    if arch not in circuit_names() or world is None or world.lidar or pd.isna(layers) or pd.isna(batch_size):
+        return None
+    spec = get_circuit(arch, n_layers=int(layers), n_features=3, n_actions=len(WHEEL_VELOCITIES))
+    return update_executions(spec, int(batch_size))
+
+
+def execution_statistics(runs: pd.DataFrame) -> pd.DataFrame:
+    """Circuit executions per solved run of each PQC configuration, and what parameter-shift
+    gradients would have needed.
+
+    A run that counted them (summary.json ``circuit``) gives its counts; a run of a paper circuit
+    from before the counters, or whose counts restarted at a resume (column ``counts_restarted``),
+    gets its learning counts derived from its updates (one per iteration: ``iterations`` x
+    :func:`~qdrl_torchrl.models.shots.update_executions`) and its acting count from its steps (one
+    execution per iteration, and one when the collector is built); its evaluation count stays NaN.
+    Columns: env, arch, arch_label, size_label, params, n_runs, n_solved, source ("counted",
+    "derived" or "counted + derived"), then the mean over solved runs of executions_act,
+    executions_eval, executions_learn (with the run's gradient), executions_learn_parameter_shift,
+    shots_total (NaN unless every solved run has it). NN configurations have no row.
+    """
+    cols = ["env", "arch", "arch_label", "size_label", "params", "n_runs", "n_solved", "source",
+            "executions_act", "executions_eval", "executions_learn", "executions_learn_parameter_shift",
+            "shots_total"]
+    pqc = runs[(runs["arch"] != "nn") & (runs["status"] == "complete")] if len(runs) else runs
+    rows = []
+    for (env, arch, size), g in pqc.groupby(CONFIG_KEYS, sort=False):
+        counted = g["executions_learn"].notna()
+        per_run = g.copy()
+        for i, r in g[~counted].iterrows():
+            per_update = _derived_per_update(arch, r["layers"], env, r["batch_size"])
+            if per_update is None:
+                continue
+            for k, v in per_update.items():
+                per_run.loc[i, k] = v * r["iterations"]
+            per_run.loc[i, "executions_act"] = r["iterations"] + 1
+            per_run.loc[i, "shots_total"] = 0.0  # exact expectation values: no shots
+        derived = per_run["executions_learn"].notna() & ~counted
+        source = " + ".join(n for n, any_ in (("counted", counted.any()), ("derived", derived.any())) if any_)
+        solved = per_run[per_run["solved"] == True]  # noqa: E712 (object column: True, False or None)
+        rows.append({
+            "env": env, "arch": arch, "arch_label": ARCH_LABELS.get(arch, arch), "size_label": size,
+            "params": g["params"].iloc[0], "n_runs": len(g), "n_solved": len(solved), "source": source or "none",
+            # NaN unless every solved run has the number (a mean over some runs would mislead)
+            **{k: solved[k].mean(skipna=False) if len(solved) else math.nan
+               for k in ("executions_act", "executions_eval", "executions_learn",
+                         "executions_learn_parameter_shift", "shots_total")},
         })
     return order_configs(pd.DataFrame(rows, columns=cols))

@@ -27,6 +27,7 @@ __all__ = [
     "dyn_stats_table",
     "dyn_stats_comparison_table",
     "wallclock_table",
+    "executions_table",
     "RES_TABLE_NAMES",
 ]
 
@@ -332,3 +333,31 @@ def wallclock_table(wc: pd.DataFrame) -> Table:
            "env + learn phases; CPU = the process's CPU seconds, which other jobs on a shared machine do not "
            "inflate), mean over runs. Paper: Threadripper 3975WX + RTX A6000, TFQ.")
     return Table("wallclock", cap, headers, cells, bold, groups, data)
+
+
+def _fmt_count(x) -> str:
+    """A count in three significant digits: 6,421, 2.90e+06."""
+    if x is None or pd.isna(x):
+        return "–"
+    return f"{float(x):,.0f}" if abs(x) < 1e5 else f"{float(x):.2e}"
+
+
+def executions_table(ex: pd.DataFrame) -> Table:
+    """Circuit executions per solved run of each PQC configuration (``statistics.execution_statistics``)."""
+    headers = [("World", "World"), *_CFG_HEADERS, ("Runs", "Runs"), ("Solved", "Solved"), ("Counts", "Counts"),
+               ("Acting", "Acting"), ("Evaluation", "Evaluation"), ("Learning", "Learning"),
+               ("Learning, parameter shift", "Learning, parameter shift"), ("Shots", "Shots")]
+    cells, groups = [], []
+    for _, r in ex.iterrows():
+        cells.append([str(r["env"]), *_cfg_cells(r["arch"], r["size_label"], r["params"]), str(int(r["n_runs"])),
+                      str(int(r["n_solved"])), str(r["source"]),
+                      *(_fmt_count(r[k]) for k in ("executions_act", "executions_eval", "executions_learn",
+                                                   "executions_learn_parameter_shift", "shots_total"))])
+        groups.append(str(r["env"]))
+    bold = [[False] * len(headers) for _ in cells]
+    cap = ("Circuit executions per solved run (mean over the solved runs): acting (one per training step), "
+           "evaluation, learning with the run's gradient, and learning as a quantum computer would have to do "
+           "it, with parameter-shift gradients (two shifted circuits per trainable rotation and input of the "
+           "online Q-values); shots in all (0: exact expectation values). Counts: as the runs counted them, "
+           "or derived from their updates for runs logged before the counters (evaluation then unknown: –).")
+    return Table("executions", cap, headers, cells, bold, groups, ex)

@@ -71,7 +71,10 @@ __all__ = [
     "encoding_angles",
     "parameter_shift_gradients",
     "sample_counts",
+    "set_execution_counts",
+    "spec_rotations",
     "trainable_rotations",
+    "update_executions",
 ]
 
 GRADIENTS = ("exact", "parameter_shift")
@@ -320,6 +323,29 @@ class ShotPQC(ReuploadingPQC):
 # --------------------------------------------------------------------------------------------
 
 
+def spec_rotations(spec: CircuitSpec) -> int:
+    """Trainable rotations of a circuit trained as the paper trains it: every variational one,
+    and every encoding one when its input scales train (``spec.trainable_input_scale``)."""
+    shapes = spec.shapes()
+    return math.prod(shapes["theta"]) + (math.prod(shapes["input_scale"]) if spec.trainable_input_scale else 0)
+
+
+def update_executions(spec: CircuitSpec, batch_size: int) -> dict[str, int]:
+    """Circuit executions of one double-DQN update of ``batch_size`` (``B``) transitions.
+
+    The loss evaluates the circuit ``3B`` times (online ``Q(s)``, online ``Q(s')`` choosing the
+    next action, target ``Q(s')``); with parameter shift the online ``Q(s)``, the only forward
+    with a gradient, adds two shifted circuits per input and trainable rotation ``R``
+    (:func:`spec_rotations`): ``3B + 2BR``.  The keys are those of :data:`COUNT_KEYS`.
+
+    Example:
+        >>> update_executions(get_circuit("pqc3", n_layers=24, n_features=3, n_actions=3), 64)
+        {'executions_learn': 192, 'executions_learn_parameter_shift': 56640}
+    """
+    b = int(batch_size)
+    return {"executions_learn": 3 * b, "executions_learn_parameter_shift": 3 * b + 2 * b * spec_rotations(spec)}
+
+
 def trainable_rotations(net: ReuploadingPQC, obs_requires_grad: bool = False) -> int:
     """Rotations whose derivative a gradient of this forward needs: every variational one if
     ``theta`` requires grad, every encoding one if ``input_scale`` (or the input) does."""
@@ -366,6 +392,12 @@ class ExecutionCounter:
     def reset(self) -> None:
         self.counts = dict.fromkeys(COUNT_KEYS, 0)
 
+    def restore(self, counts: dict[str, int]) -> None:
+        """Go on from ``counts`` (a checkpoint's), which must hold exactly :data:`COUNT_KEYS`."""
+        if set(counts) != set(COUNT_KEYS):
+            raise ValueError(f"circuit counts: expected the keys {list(COUNT_KEYS)}; got {sorted(counts)}")
+        self.counts = {k: int(counts[k]) for k in COUNT_KEYS}
+
 
 def attach_counter(net: ReuploadingPQC) -> ExecutionCounter:
     """Count ``net``'s executions from now on (idempotent); returns its counter."""
@@ -375,6 +407,19 @@ def attach_counter(net: ReuploadingPQC) -> ExecutionCounter:
         net.execution_counter = counter
         net.register_forward_pre_hook(counter, with_kwargs=True)
     return counter
+
+
+def set_execution_counts(module: nn.Module, counts: dict[str, int]) -> None:
+    """Set the counter of ``module``'s one counted circuit to ``counts`` (a resumed run going on
+    from its checkpoint's counts); ``{}`` sets nothing.  Raises ``ValueError`` for a module
+    without exactly one counter, or counts with other keys than :data:`COUNT_KEYS`."""
+    if not counts:
+        return
+    counters = {id(c): c for m in module.modules()
+                if isinstance(c := getattr(m, "execution_counter", None), ExecutionCounter)}
+    if len(counters) != 1:
+        raise ValueError(f"expected one counted circuit to restore the counts of; got {len(counters)}")
+    next(iter(counters.values())).restore(counts)
 
 
 def execution_counts(module: nn.Module) -> dict[str, int]:

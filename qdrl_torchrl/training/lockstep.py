@@ -299,6 +299,11 @@ class MemberCounters:
     def counts(self, k: int) -> dict:
         return dict(self.counters[k].counts)
 
+    def set_counts(self, k: int, counts: dict) -> None:
+        """Member ``k`` goes on from its checkpoint's counts (``{}``: from its own count)."""
+        if counts:
+            self.counters[k].restore(counts)
+
 
 # ---------------------------------------------------------------------------------- the Q-network
 
@@ -540,6 +545,8 @@ def train_group(plans: list[RunPlan], command: str | None = None, on_done=None, 
     group.policy.armed = True
     if group.counters is not None:
         group.counters.count_probe()
+        for k, m in enumerate(members):  # a resumed (or smaller) group: the checkpoints' counts hold the probe
+            group.counters.set_counts(k, m.state.circuit)
     # the group's clock and last checkpoint: every member's cost is the group's time
     state0 = LoopState(elapsed_s=members[0].state.elapsed_s, cpu_s=members[0].state.cpu_s,
                        last_checkpoint=members[0].state.last_checkpoint)
@@ -755,6 +762,7 @@ def _save_member(group: Group, k: int, m: Member, path: Path, trained_on: dict) 
     """Member ``k``'s checkpoint: its networks and optimizer in the single run's layout, its
     slice of the replay, its episode in progress and its generator as the run's torch RNG."""
     m.shadow_loss.load_state_dict(group.member_loss_state(k))
+    m.state.circuit = group.circuit_counts(k) or {}
     with _global_rng_of(m.generator):
         ckpt.save_checkpoint(path, loss_module=m.shadow_loss, optimizer=_StateDict(group.member_optimizer_state(k)),
                              buffer=_StateDict(group.buffer.member_state(k)), target_updater=group.target_updater,

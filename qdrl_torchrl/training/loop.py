@@ -23,7 +23,7 @@ from tqdm import tqdm
 
 from qdrl_torchrl.config import Config
 from qdrl_torchrl.models import make_qnet
-from qdrl_torchrl.models.shots import execution_counts
+from qdrl_torchrl.models.shots import execution_counts, set_execution_counts
 from qdrl_torchrl.training import checkpoint as ckpt
 from qdrl_torchrl.training.components import (
     make_actor,
@@ -66,6 +66,9 @@ class LoopState:
     # the loss averaging window since the last log line (a resumed run continues it)
     window_loss: list = field(default_factory=list)
     window_it0: int = 0
+    # a PQC's circuit executions and shots at the checkpoint (models.shots.COUNT_KEYS), which a
+    # resumed run goes on from; {} for an NN (and in checkpoints from before the counts)
+    circuit: dict = field(default_factory=dict)
 
 
 @dataclass
@@ -180,6 +183,8 @@ def train(plan: RunPlan, command: str | None = None) -> dict:
         for _ in range(replay):
             next(frames)
         ckpt.set_rng_states(payload["rng"])  # the policy drew numbers for the actions it did not take
+    if payload is not None:  # after the collector's probe and the replay, which the counts already hold
+        set_execution_counts(agent.actor, state.circuit)
     stop = StopRequest()
     bar = tqdm(total=cfg.init_random_frames if payload is None else cfg.max_iterations,
                initial=0 if payload is None else state.iteration, disable=not show_progress(cfg.progress),
@@ -353,6 +358,7 @@ def summary_of(state: LoopState, cfg: Config, n_params: int, mode: str, circuit:
 def save(state: LoopState, clock: Clock, agent: Agent, buffer, env, path: Path) -> None:
     clock.stamp(state)
     state.last_checkpoint = state.iteration
+    state.circuit = execution_counts(agent.actor)
     ckpt.save_checkpoint(path, loss_module=agent.loss_module, optimizer=agent.optimizer, buffer=buffer,
                          target_updater=agent.target_updater, loop_state=dict(state.__dict__),
                          env_snapshot=snapshot_wrapper(env).episode_snapshot(),
