@@ -50,8 +50,19 @@ def test_a_number_is_kept_and_bad_values_are_named():
             resolve_torch_threads(bad, arch="nn", n_qubits=None, cores=16)
 
 
-def test_available_cores_is_the_process_affinity():
+def test_available_cores_is_the_process_affinity(monkeypatch):
+    monkeypatch.delenv("SLURM_CPUS_PER_TASK", raising=False)
     assert available_cores() == len(os.sched_getaffinity(0))
+
+
+def test_available_cores_inside_a_slurm_job_are_at_most_its_cpus_per_task(monkeypatch):
+    monkeypatch.setattr(os, "sched_getaffinity", lambda pid: set(range(16)))  # a node without CPU binding
+    monkeypatch.setenv("SLURM_CPUS_PER_TASK", "4")
+    assert available_cores() == 4
+    monkeypatch.setenv("SLURM_CPUS_PER_TASK", "32")  # never more than the affinity
+    assert available_cores() == 16
+    monkeypatch.setenv("SLURM_CPUS_PER_TASK", "")  # set but empty (srun without -c): the affinity
+    assert available_cores() == 16
 
 
 def _compose(*overrides, hydra_config=False):

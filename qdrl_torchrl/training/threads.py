@@ -4,7 +4,8 @@
 ``MIN_QUBITS_FOR_THREADS`` qubits. Below that, one update is a few milliseconds of small tensor
 operations that extra threads only slow down (the NN and the 3-qubit PQCs); a 12-qubit circuit
 is a state of 4,096 amplitudes per sample, large enough to split. Such a run gets every core
-the process may run on (its CPU affinity: what ``taskset`` or a SLURM allocation grants), shared
+the process may run on (its CPU affinity: what ``taskset`` or a SLURM allocation grants, and at
+most ``SLURM_CPUS_PER_TASK`` inside a SLURM job), shared
 out among the runs that a local joblib sweep runs at the same time, at least one each. It
 assumes those cores are the runs' own: threads that must wait for cores held by other work are
 far slower than one thread (the default, ``torch_threads=1``).
@@ -23,10 +24,14 @@ MIN_QUBITS_FOR_THREADS = 8
 
 
 def available_cores() -> int:
-    """Cores this process may run on (its CPU affinity where the OS reports one)."""
-    if hasattr(os, "sched_getaffinity"):
-        return len(os.sched_getaffinity(0))
-    return os.cpu_count() or 1
+    """Cores this process may run on: its CPU affinity where the OS reports one, and inside a
+    SLURM job at most the job's ``SLURM_CPUS_PER_TASK`` (a cluster without CPU binding leaves
+    the affinity at the whole node, whose other cores belong to other jobs)."""
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+    granted = os.environ.get("SLURM_CPUS_PER_TASK", "")
+    if granted.isdigit() and int(granted) >= 1:
+        cores = min(cores, int(granted))
+    return cores
 
 
 def parallel_jobs_of(n_jobs: int | None, cores: int) -> int:
