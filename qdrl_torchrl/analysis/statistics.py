@@ -335,6 +335,7 @@ def execution_statistics(runs: pd.DataFrame) -> pd.DataFrame:
     gets its learning counts derived from its updates (one per iteration: ``iterations`` x
     :func:`~qdrl_torchrl.models.shots.update_executions`) and its acting count from its steps (one
     execution per iteration, and one when the collector is built); its evaluation count stays NaN.
+    In a world without a solve threshold (the dynamic one) the means are over all runs.
     Columns: env, arch, arch_label, size_label, params, n_runs, n_solved, source ("counted",
     "derived" or "counted + derived"), then the mean over solved runs of executions_act,
     executions_eval, executions_learn (with the run's gradient), executions_learn_parameter_shift,
@@ -358,10 +359,12 @@ def execution_statistics(runs: pd.DataFrame) -> pd.DataFrame:
             per_run.loc[i, "shots_total"] = 0.0  # exact expectation values: no shots
         derived = per_run["executions_learn"].notna() & ~counted
         source = " + ".join(n for n, any_ in (("counted", counted.any()), ("derived", derived.any())) if any_)
-        solved = per_run[per_run["solved"] == True]  # noqa: E712 (object column: True, False or None)
+        # per solved run; per run in a world without a solve threshold (the dynamic one)
+        thresholded = g["solved_threshold"].notna().any() or env in STATIC_ENVS
+        solved = per_run[per_run["solved"] == True] if thresholded else per_run  # noqa: E712 (True/False/None)
         rows.append({
             "env": env, "arch": arch, "arch_label": ARCH_LABELS.get(arch, arch), "size_label": size,
-            "params": g["params"].iloc[0], "n_runs": len(g), "n_solved": len(solved), "source": source or "none",
+            "params": g["params"].iloc[0], "n_runs": len(g), "n_solved": len(solved) if thresholded else math.nan, "source": source or "none",
             # NaN unless every solved run has the number (a mean over some runs would mislead)
             **{k: solved[k].mean(skipna=False) if len(solved) else math.nan
                for k in ("executions_act", "executions_eval", "executions_learn",

@@ -350,12 +350,13 @@ def executions_table(ex: pd.DataFrame) -> Table:
     cells, groups = [], []
     for _, r in ex.iterrows():
         cells.append([str(r["env"]), *_cfg_cells(r["arch"], r["size_label"], r["params"]), str(int(r["n_runs"])),
-                      str(int(r["n_solved"])), str(r["source"]),
+                      _fmt_int(r["n_solved"]), str(r["source"]),
                       *(_fmt_count(r[k]) for k in ("executions_act", "executions_eval", "executions_learn",
                                                    "executions_learn_parameter_shift", "shots_total"))])
         groups.append(str(r["env"]))
     bold = [[False] * len(headers) for _ in cells]
-    cap = ("Circuit executions per solved run (mean over the solved runs): acting (one per training step), "
+    cap = ("Circuit executions per solved run (mean over the solved runs; in the dynamic world, which has no "
+           "solve threshold, over all runs): acting (one per training step), "
            "evaluation, learning with the run's gradient, and learning as a quantum computer would have to do "
            "it, with parameter-shift gradients (two shifted circuits per trainable rotation and input of the "
            "online Q-values); shots in all (0: exact expectation values). Counts: as the runs counted them, "
