@@ -91,3 +91,16 @@ def test_the_3x3_table_is_what_its_logs_give():
         cells = table_row(text, r.arch_label, size)
         assert [cells[3], cells[5], cells[8], cells[10], cells[12], cells[14]] == [
             f"{r.n_solved}/{r.n_runs}", steps(r.mean), steps(r.median), steps(r.min), steps(r.max), steps(r.std)]
+
+
+def test_the_executions_table_is_what_the_kept_pqc_runs_give():
+    from qdrl_torchrl.analysis import execution_statistics, executions_table
+
+    roots = [RESULTS / name for name in ("repro_3x3", "released_wiring", "scaling_4x4")]
+    table = executions_table(execution_statistics(load_sweep(roots).runs))
+    text = section("Finite shots and gate noise")
+    assert table.cells, "no PQC runs in the kept logs"
+    for cells in table.cells:
+        assert table_row(text, *cells[:3]) == cells
+    shown = [ln for ln in text.splitlines() if ln.startswith("| ") and ln.split("|")[1].strip() in ("3x3", "4x4", "5x5")]
+    assert len(shown) == len(table.cells)  # no row without its runs
