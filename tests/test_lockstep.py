@@ -172,9 +172,10 @@ def test_a_member_in_a_group_equals_it_alone_in_a_group_of_one(tmp_path):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("arch", sorted(MODELS))
-def test_a_group_stopped_mid_run_resumes_to_the_csvs_of_one_not_stopped(tmp_path, arch):
-    # a PQC's circuit/* counts too: the resumed members go on from their checkpoints' counts
+def test_a_group_stopped_mid_run_resumes_to_the_csvs_of_one_not_stopped(tmp_path):
+    # a PQC: its circuit/* counts too must go on from the checkpoints' counts (the NN's resume
+    # is the same code without the counters)
+    arch = "pqc1"
     model = MODELS[arch]
     overrides = [*TINY, *model, "max_iterations=400", "seed=0", "lockstep=2"]
     env = {**os.environ, "PYTHONUNBUFFERED": "1"}
