@@ -3,7 +3,9 @@
 Every configuration with all 20 seeds under ``docs/results/scaling_<world>`` has a row in the
 page's "Table scaling" section (a configuration with one lockstep group of ten so far has none), recomputed here from the logs (solved, mean, 95% interval, median, std)
 and compared cell by cell, with the paper's numbers beside it (Tables res3-res5); a row without
-logs, or logs without a row, fails.
+logs, or logs without a row, fails. So is each row of its comparisons (``A vs B``: the two
+configurations' mean steps, their difference with Welch's 95% interval, Welch's and
+Mann-Whitney's p, by ``compare_steps``), the evidence for or against the paper's claims.
 """
 
 from __future__ import annotations
@@ -12,7 +14,8 @@ from pathlib import Path
 
 import pytest
 
-from qdrl_torchrl.analysis import load_sweep, mean_ci, step_statistics
+from qdrl_torchrl.analysis import compare_steps, load_sweep, mean_ci, step_statistics
+from qdrl_torchrl.analysis.loading import ARCH_LABELS
 from qdrl_torchrl.analysis.paper_results import SCALING_CONFIGS, res_table
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -31,7 +34,7 @@ def _rows(text: str) -> dict[tuple[str, str, str], list[str]]:
     rows = {}
     for line in text.splitlines():
         cells = [c.strip() for c in line.strip().strip("|").split("|")]
-        if line.startswith("|") and cells[0] in WORLDS:
+        if line.startswith("|") and cells[0] in WORLDS and cells[1] in ARCH_LABELS.values():
             rows[tuple(cells[:3])] = cells
     return rows
 
@@ -76,3 +79,34 @@ def test_each_table_scaling_row_is_what_its_logs_give(world):
         assert cells[3:] == [
             _steps(r.params), f"{r.n_solved}/{r.n_runs}", _steps(r.mean), f"{_steps(lo)} to {_steps(hi)}",
             _steps(r.median), _steps(r.std), f"{p.n_solved}/{p.n_runs}", _steps(p.mean), _steps(p.std)]
+
+
+def _comparisons(text: str) -> list[list[str]]:
+    rows = []
+    for line in text.splitlines():
+        cells = [c.strip() for c in line.strip().strip("|").split("|")]
+        if line.startswith("|") and cells[0] in WORLDS and " vs " in cells[1]:
+            rows.append(cells)
+    return rows
+
+
+def _p(x: float) -> str:
+    return "< 0.001" if x < 0.001 else f"{x:.3f}"
+
+
+def test_each_comparison_of_two_configurations_is_what_their_logs_give():
+    by_label = {label: arch for arch, label in ARCH_LABELS.items()}
+    rows = _comparisons(_section())
+    assert rows, "no 'A vs B' comparison rows in the Table scaling section"
+    for cells in rows:
+        world, pair = cells[0], cells[1]
+        runs = load_sweep(RESULTS / f"scaling_{world}").runs
+        steps = []
+        for config in pair.split(" vs "):
+            arch_label, size = config.split(" ", 1)
+            picked = runs[(runs["arch"] == by_label[arch_label]) & (runs["size_label"] == size)]
+            assert sorted(picked["seed"]) == list(range(20)), (world, config)
+            steps.append(picked["steps"])
+        c = compare_steps(*steps)
+        assert cells[2:] == [_steps(c["mean_a"]), _steps(c["mean_b"]), _steps(c["diff"]),
+                             f"{_steps(c['diff_lo'])} to {_steps(c['diff_hi'])}", _p(c["welch_p"]), _p(c["mw_p"])], pair
