@@ -3,6 +3,4 @@
 name: "3x3"
 kind: turtlebot
 gym_id: qdrl_torchrl/Turtlebot3x3-v0
-max_episode_steps: 200
 solved_threshold: 10.5    # solved: greedy evaluation reward above this
-progress_margin: 0.1

@@ -3,6 +3,4 @@
 name: "4x4"
 kind: turtlebot
 gym_id: qdrl_torchrl/Turtlebot4x4-v0
-max_episode_steps: 200
 solved_threshold: 11.0    # solved: greedy evaluation reward above this
-progress_margin: 0.1

@@ -3,6 +3,4 @@
 name: "5x5"
 kind: turtlebot
 gym_id: qdrl_torchrl/Turtlebot5x5-v0
-max_episode_steps: 200
 solved_threshold: 10.0    # solved: greedy evaluation reward above this
-progress_margin: 0.1

@@ -3,6 +3,4 @@
 name: "dynamic"
 kind: turtlebot
 gym_id: qdrl_torchrl/TurtlebotDynamic-v0
-max_episode_steps: 200
 solved_threshold: null  # no solve criterion: every run trains its full budget
-progress_margin: 0.1

@@ -4,5 +4,5 @@
 name: gym
 kind: gym
 gym_id: ???             # required: an id gymnasium.make accepts ("module:Id-v0" imports module)
-max_episode_steps: 200
+# env.max_episode_steps: the episode cap (default 200)
 solved_threshold: null  # null: no solve criterion, the full budget runs
