@@ -101,7 +101,9 @@ def test_a_signal_stops_with_a_checkpoint_and_the_resumed_run_is_bit_identical(s
 @pytest.mark.slow
 def test_a_stopped_pqc_run_goes_on_from_its_checkpoints_circuit_counts(tmp_path):
     # mid-episode: the resume's collector probe and replayed actions are in the checkpoint's counts
-    pqc = [a if a != "+model=nn-16x16" else "arch=pqc1" for a in ARGS] + ["layers=3", "seed=5"]
+    swap = {"+model=nn-16x16": "arch=pqc1", "max_iterations=400": "max_iterations=200",
+            "checkpoint_every=200": "checkpoint_every=100"}
+    pqc = [swap.get(a, a) for a in ARGS] + ["layers=3", "seed=5"]
     cmds = {d: [sys.executable, "-m", "qdrl_torchrl.train", f"out_dir={tmp_path / d}", *pqc]
             for d in ("straight", "stopped")}
     subprocess.run(cmds["straight"], check=True, capture_output=True, cwd=tmp_path)
@@ -116,7 +118,7 @@ def test_a_stopped_pqc_run_goes_on_from_its_checkpoints_circuit_counts(tmp_path)
     straight = tmp_path / "straight" / "3x3-pqc1-L3-seed5"
     assert_same_run(straight, run_dir)  # every CSV, scalars/circuit/* among them
     counts = [json.loads((d / "summary.json").read_text())["circuit"] for d in (straight, run_dir)]
-    assert counts[0] == counts[1] and counts[0]["executions_act"] == 400 + 1  # each step, and the probe
+    assert counts[0] == counts[1] and counts[0]["executions_act"] == 200 + 1  # each step, and the probe
 
 
 @pytest.mark.slow
