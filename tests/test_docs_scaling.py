@@ -10,6 +10,7 @@ Mann-Whitney's p, by ``compare_steps``), the evidence for or against the paper's
 
 from __future__ import annotations
 
+from functools import lru_cache
 from pathlib import Path
 
 import pytest
@@ -22,6 +23,12 @@ ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "docs" / "results"
 PAGE = (ROOT / "docs" / "REPRODUCTION.md").read_text(encoding="utf-8")
 WORLDS = [w for w in ("3x3", "4x4", "5x5") if (RESULTS / f"scaling_{w}").is_dir()]
+
+
+@lru_cache(maxsize=None)
+def _load(world: str):
+    """The kept logs of one world, loaded once for all the tests here."""
+    return load_sweep(RESULTS / f"scaling_{world}")
 
 
 def _section() -> str:
@@ -53,7 +60,7 @@ def _complete(data):
 def test_the_kept_scaling_runs_are_table_scalings_configurations_in_whole_groups():
     assert WORLDS, "no docs/results/scaling_<world> logs"
     for world in WORLDS:
-        data = load_sweep(RESULTS / f"scaling_{world}")
+        data = _load(world)
         assert data.n_skipped == 0, data.skipped
         _, seeds = _complete(data)
         for key, s in seeds.items():
@@ -63,7 +70,7 @@ def test_the_kept_scaling_runs_are_table_scalings_configurations_in_whole_groups
 
 @pytest.mark.parametrize("world", WORLDS)
 def test_each_table_scaling_row_is_what_its_logs_give(world):
-    data = load_sweep(RESULTS / f"scaling_{world}")
+    data = _load(world)
     complete, _ = _complete(data)
     keep = [key in complete for key in zip(data.runs["arch"], data.runs["size_label"])]
     data_runs = data.runs[keep]
@@ -100,7 +107,7 @@ def test_each_comparison_of_two_configurations_is_what_their_logs_give():
     assert rows, "no 'A vs B' comparison rows in the Table scaling section"
     for cells in rows:
         world, pair = cells[0], cells[1]
-        runs = load_sweep(RESULTS / f"scaling_{world}").runs
+        runs = _load(world).runs
         steps = []
         for config in pair.split(" vs "):
             arch_label, size = config.split(" ", 1)
