@@ -82,7 +82,7 @@ def test_report_writes_everything(report):
     text = (out / "report.md").read_text()
     assert "23 runs loaded" in text and "1 incomplete, 1 broken" in text and "![box]" in text
     assert (out / "runs.csv").exists() and (out / "evals.csv").exists() and (out / "skipped.csv").exists()
-    assert "| dynamic | PQC-1 | L=24 | 1,191 | 2 | 500.0 |" in re.sub(" +", " ", (out / "tables" / "wallclock.md").read_text())
+    assert "| dynamic | PQC-1 | L=24 | 1,191 | 2 | 1 | 500.0 |" in re.sub(" +", " ", (out / "tables" / "wallclock.md").read_text())
 
 
 def test_report_on_empty_root(tmp_path):

@@ -288,3 +288,29 @@ def test_circuit_executions_counted_derived_and_restarted(tmp_path):
     (dirs[1] / "summary.json").write_text(json.dumps({**summary, "circuit": {**counted, "executions_act": -1}}))
     data = load_sweep(tmp_path)
     assert "circuit.executions_act = -1; expected an int >= 0" in data.skipped["reason"].iloc[0]
+
+
+def test_a_lockstep_members_cost_is_its_share_of_the_groups_seconds(tmp_path):
+    """Members log their group's clocks; the analysis counts each its share (its phase seconds)."""
+    import json
+
+    try:
+        from analysis_fixtures import write_run
+    except ImportError:
+        from tests.analysis_fixtures import write_run
+
+    common = dict(units=[16, 8], params=227, eval_every=1000, max_iterations=4000, threshold=10.5)
+    for seed in (0, 1):
+        d = write_run(tmp_path, "3x3", "nn", "16x8", seed, [-2, -1, 11], **common)
+        summary = json.loads((d / "summary.json").read_text())  # the group's 2000 s of wall, 1000 s CPU
+        summary.update(wall_time_s=2000.0, cpu_time_s=1000.0, phase_s={"env": 300.0, "learn": 600.0, "eval": 100.0})
+        (d / "summary.json").write_text(json.dumps(summary))
+        meta = json.loads((d / "meta.json").read_text())
+        (d / "meta.json").write_text(json.dumps({**meta, "lockstep": {"seeds": [0, 1], "training": [0, 1]}}))
+    runs = load_sweep(tmp_path).runs
+    assert runs["lockstep"].tolist() == [2, 2]
+    # its share: 1000 s of the group's 2000 (so half of the group's CPU seconds), over 2000 iterations
+    assert runs["wall_time_s"].tolist() == [1000.0, 1000.0]
+    assert runs["s_per_1k"].tolist() == [500.0, 500.0] and runs["cpu_s_per_1k"].tolist() == [250.0, 250.0]
+    wc = wallclock_statistics(runs).iloc[0]
+    assert (wc["lockstep"], wc["total_hours"]) == (2, pytest.approx(2000 / 3600))

@@ -113,6 +113,7 @@ RUN_COLUMNS = [
     "executions_act", "executions_eval", "executions_learn", "executions_learn_parameter_shift",
     "shots_total", "shots_total_parameter_shift",
     "counts_restarted",  # True: the logged counts fell at a resume, so the counted columns are NaN
+    "lockstep",  # members of the run's lockstep group when it started (1: a single run)
     "n_evals",  # evaluation points logged
     "python_version", "torch_version", "torchrl_version", "started",
     "git_commit",  # the commit the run started on (meta.json code.git_commit)
@@ -393,6 +394,9 @@ def load_run_record(run_dir: str | Path, root: str | Path | None = None) -> tupl
     def per_1k(total: float) -> float:
         return total / iterations * 1000.0 if iterations and iterations > 0 and not math.isnan(total) else math.nan
 
+    group = m.extra.get("lockstep")
+    group_size = len(group["seeds"]) if isinstance(group, dict) and isinstance(group.get("seeds"), list) else 1
+
     env_s, learn_s, eval_s = (_last(scalars.get(f"time/{n}_s"))[1] for n in ("env", "learn", "eval"))
     cpu_time = _num(s.cpu_time_s) if complete else math.nan
     if math.isnan(cpu_time):  # an incomplete run, or a complete one from before time/cpu_s
@@ -401,6 +405,13 @@ def load_run_record(run_dir: str | Path, root: str | Path | None = None) -> tupl
     if phase:  # the summary's final per-phase seconds, when it has them, beat the last logged ones
         env_s, learn_s, eval_s = (_num(phase.get(n, v)) for n, v in
                                   (("env", env_s), ("learn", learn_s), ("eval", eval_s)))
+    if group_size > 1:
+        # A lockstep member's clocks are its group's; its phase seconds are its share (each
+        # stretch of the group's time divided among the members stepping then). Its cost is that
+        # share, and the group's CPU seconds in the same proportion.
+        share = env_s + learn_s + eval_s
+        cpu_time = cpu_time * share / wall_time if wall_time and wall_time > 0 else math.nan
+        wall_time = share
 
     solved = s.solved if complete else None
     steps_to_solve = _num(s.steps_to_solve) if complete else math.nan
@@ -456,6 +467,7 @@ def load_run_record(run_dir: str | Path, root: str | Path | None = None) -> tupl
         "batch_size": _num(algo.get("batch_size")),
         **{k: _num(counts.get(k)) for k in CIRCUIT_COUNTS},
         "counts_restarted": restarted,
+        "lockstep": group_size,
         "n_evals": len(evals),
         "python_version": versions.get("python"),
         "torch_version": versions.get("torch"),

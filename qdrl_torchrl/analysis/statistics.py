@@ -290,11 +290,13 @@ def dynamic_statistics(evals: pd.DataFrame, env: str = "dynamic", ddof: int = 0)
 def wallclock_statistics(runs: pd.DataFrame) -> pd.DataFrame:
     """Wall-clock cost per configuration: seconds per 1,000 training iterations.
 
-    Columns: env, arch, arch_label, size_label, params, n_runs, s_per_1k (mean over runs),
-    s_per_1k_std (ddof=0), train_s_per_1k, eval_s_per_1k, cpu_s_per_1k (the processes' CPU
-    seconds; means; NaN if not logged), total_hours (sum of the runs' wall time).
+    Columns: env, arch, arch_label, size_label, params, n_runs, lockstep (the largest group its
+    runs trained in; 1: single runs), s_per_1k (mean over runs), s_per_1k_std (ddof=0),
+    train_s_per_1k, eval_s_per_1k, cpu_s_per_1k (the processes' CPU seconds; means; NaN if not
+    logged), total_hours (sum of the runs' wall time). A lockstep member's seconds are its share
+    of its group's (see ``loading``).
     """
-    cols = ["env", "arch", "arch_label", "size_label", "params", "n_runs", "s_per_1k",
+    cols = ["env", "arch", "arch_label", "size_label", "params", "n_runs", "lockstep", "s_per_1k",
             "s_per_1k_std", "train_s_per_1k", "eval_s_per_1k", "cpu_s_per_1k", "total_hours"]
     if runs.empty:
         return pd.DataFrame(columns=cols)
@@ -302,7 +304,7 @@ def wallclock_statistics(runs: pd.DataFrame) -> pd.DataFrame:
     for (env, arch, size), g in runs.groupby(CONFIG_KEYS, sort=False):
         rows.append({
             "env": env, "arch": arch, "arch_label": ARCH_LABELS.get(arch, arch), "size_label": size,
-            "params": g["params"].iloc[0], "n_runs": len(g),
+            "params": g["params"].iloc[0], "n_runs": len(g), "lockstep": int(g["lockstep"].max()),
             "s_per_1k": g["s_per_1k"].mean(), "s_per_1k_std": g["s_per_1k"].std(ddof=0),
             "train_s_per_1k": g["train_s_per_1k"].mean(), "eval_s_per_1k": g["eval_s_per_1k"].mean(),
             "cpu_s_per_1k": g["cpu_s_per_1k"].mean(), "total_hours": g["wall_time_s"].sum() / 3600.0,

@@ -315,7 +315,8 @@ def dyn_stats_comparison_table(dyn: pd.DataFrame) -> Table:
 
 def wallclock_table(wc: pd.DataFrame) -> Table:
     """Wall-clock seconds per 1,000 training iterations, beside the paper's where it gives one."""
-    headers = [("World", "World"), *_CFG_HEADERS, ("Runs", "Runs"), ("s / 1k steps", "s / 1k steps"),
+    headers = [("World", "World"), *_CFG_HEADERS, ("Runs", "Runs"), ("Lockstep", "Lockstep"),
+               ("s / 1k steps", "s / 1k steps"),
                ("Std.", "Std."), ("train s / 1k", "train s / 1k"), ("eval s / 1k", "eval s / 1k"),
                ("CPU s / 1k", "CPU s / 1k"), ("Total h", "Total h"), ("Paper s / 1k", "Paper s / 1k")]
     cells, groups = [], []
@@ -324,14 +325,16 @@ def wallclock_table(wc: pd.DataFrame) -> Table:
                               for e, a, s in zip(wc["env"], wc["arch"], wc["size_label"])] if len(wc) else []
     for _, r in data.iterrows():
         cells.append([str(r["env"]), *_cfg_cells(r["arch"], r["size_label"], r["params"]),
-                      str(int(r["n_runs"])), _fmt_float(r["s_per_1k"], 1), _fmt_float(r["s_per_1k_std"], 1),
+                      str(int(r["n_runs"])), str(int(r["lockstep"])), _fmt_float(r["s_per_1k"], 1), _fmt_float(r["s_per_1k_std"], 1),
                       _fmt_float(r["train_s_per_1k"], 1), _fmt_float(r["eval_s_per_1k"], 1),
                       _fmt_float(r["cpu_s_per_1k"], 1), _fmt_float(r["total_hours"], 2), _fmt_float(r["paper_s_per_1k"], 0)])
         groups.append(str(r["env"]))
     bold = [[False] * len(headers) for _ in cells]
     cap = ("Wall-clock seconds per 1,000 training iterations (whole run incl. evaluation; train = "
            "env + learn phases; CPU = the process's CPU seconds, which other jobs on a shared machine do not "
-           "inflate), mean over runs. Paper: Threadripper 3975WX + RTX A6000, TFQ.")
+           "inflate), mean over runs. Lockstep: the size of the group the runs trained in (1: one process per "
+           "run); a member's seconds are its share of its group's, each stretch divided among the members "
+           "stepping then. Paper: Threadripper 3975WX + RTX A6000, TFQ.")
     return Table("wallclock", cap, headers, cells, bold, groups, data)
 
 
