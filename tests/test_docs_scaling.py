@@ -23,12 +23,21 @@ ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "docs" / "results"
 PAGE = (ROOT / "docs" / "REPRODUCTION.md").read_text(encoding="utf-8")
 WORLDS = [w for w in ("3x3", "4x4", "5x5") if (RESULTS / f"scaling_{w}").is_dir()]
+#: Kept runs of an earlier sweep that a world's cells extend: 3x3's seeds 0-9 of four of its
+#: configurations (the reduced reproduction and the feature-wiring comparison), which
+#: scaling_3x3 completes with seeds 10-19.
+EXTENDS = {"3x3": ("repro_3x3", "released_wiring")}
 
 
 @lru_cache(maxsize=None)
 def _load(world: str):
-    """The kept logs of one world, loaded once for all the tests here."""
-    return load_sweep(RESULTS / f"scaling_{world}")
+    """The kept logs of one world (with the runs it extends: Table scaling's configurations of
+    them), loaded once for all the tests here."""
+    data = load_sweep([RESULTS / f"scaling_{world}", *(RESULTS / name for name in EXTENDS.get(world, ()))])
+    if world in EXTENDS:
+        keep = [key in SCALING_CONFIGS for key in zip(data.runs["arch"], data.runs["size_label"])]
+        data.runs = data.runs[keep].reset_index(drop=True)
+    return data
 
 
 def _section() -> str:
