@@ -314,3 +314,22 @@ def test_a_lockstep_members_cost_is_its_share_of_the_groups_seconds(tmp_path):
     assert runs["s_per_1k"].tolist() == [500.0, 500.0] and runs["cpu_s_per_1k"].tolist() == [250.0, 250.0]
     wc = wallclock_statistics(runs).iloc[0]
     assert (wc["lockstep"], wc["total_hours"]) == (2, pytest.approx(2000 / 3600))
+
+
+def test_derived_executions_follow_the_runs_gradient_and_leave_unknown_shots_unknown(tmp_path):
+    import yaml
+
+    from qdrl_torchrl.analysis import execution_statistics
+    try:
+        from analysis_fixtures import write_run
+    except ImportError:
+        from tests.analysis_fixtures import write_run
+
+    d = write_run(tmp_path, "3x3", "pqc3", "L24", 0, [-4, 11], layers=24, params=444, eval_every=1000,
+                  max_iterations=4000, threshold=10.5)
+    cfg = yaml.safe_load((d / "config.yaml").read_text())
+    cfg.update(algo={"batch_size": 64}, arch={"name": "pqc3", "shots": 100, "gradient": "parameter_shift"})
+    (d / "config.yaml").write_text(yaml.safe_dump(cfg))
+    [row] = execution_statistics(load_sweep(tmp_path).runs).to_dict("records")
+    assert row["executions_learn"] == row["executions_learn_parameter_shift"] == 1000 * 56640
+    assert math.isnan(row["shots_total"])  # 100 shots per execution, but the evaluation's are unknown

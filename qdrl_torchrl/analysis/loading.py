@@ -34,9 +34,9 @@ import hashlib
 import math
 import os
 import re
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
@@ -108,6 +108,7 @@ RUN_COLUMNS = [
     "eval_s_per_1k",  # time/eval_s per 1,000 iterations (NaN if not logged)
     "cpu_s_per_1k",  # the process's CPU seconds (summary, else time/cpu_s) per 1,000 iterations
     "solved_threshold", "eval_every", "eval_episodes", "eval_mode", "batch_size",
+    "shots", "gradient",  # config arch.shots (NaN: exact values) and arch.gradient ("exact" if unset)
     # a PQC run's circuit executions and shots as it counted them (summary.json "circuit"; NaN
     # for an NN and for runs from before the counters): see CIRCUIT_COUNTS
     "executions_act", "executions_eval", "executions_learn", "executions_learn_parameter_shift",
@@ -120,11 +121,11 @@ RUN_COLUMNS = [
     "git_commits",  # tuple of the distinct commits it ran on: the start's, then each resume's
 ]
 
-#: Columns of :attr:`SweepData.evals` (one row per run and evaluation step).
 #: The counts of summary.json's ``circuit`` (``models.shots.COUNT_KEYS``) kept as run columns.
 CIRCUIT_COUNTS = ("executions_act", "executions_eval", "executions_learn", "executions_learn_parameter_shift",
                   "shots_total", "shots_total_parameter_shift")
 
+#: Columns of :attr:`SweepData.evals` (one row per run and evaluation step).
 EVAL_COLUMNS = [
     "run_id", "env", "arch", "arch_label", "size_label", "params", "seed", "status",
     "step",  # training iteration of the evaluation
@@ -432,6 +433,7 @@ def load_run_record(run_dir: str | Path, root: str | Path | None = None) -> tupl
     if restarted:
         counts = {}
     algo = c.raw.get("algo") if isinstance(c.raw.get("algo"), dict) else {}
+    arch_cfg = c.raw.get("arch") if isinstance(c.raw.get("arch"), dict) else {}
     row = {
         "run_id": run_dir.relative_to(root).as_posix() if run_dir != root else run_dir.name,
         "run_dir": str(run_dir.resolve()),
@@ -465,6 +467,8 @@ def load_run_record(run_dir: str | Path, root: str | Path | None = None) -> tupl
         "eval_episodes": _num(c.eval_episodes),
         "eval_mode": _first(m.eval_mode, s.eval_mode),
         "batch_size": _num(algo.get("batch_size")),
+        "shots": _num(arch_cfg.get("shots")),
+        "gradient": arch_cfg.get("gradient") or "exact",
         **{k: _num(counts.get(k)) for k in CIRCUIT_COUNTS},
         "counts_restarted": restarted,
         "lockstep": group_size,

@@ -335,8 +335,9 @@ def execution_statistics(runs: pd.DataFrame) -> pd.DataFrame:
     A run that counted them (summary.json ``circuit``) gives its counts; a run of a paper circuit
     from before the counters, or whose counts restarted at a resume (column ``counts_restarted``),
     gets its learning counts derived from its updates (one per iteration: ``iterations`` x
-    :func:`~qdrl_torchrl.models.shots.update_executions`) and its acting count from its steps (one
-    execution per iteration, and one when the collector is built); its evaluation count stays NaN.
+    :func:`~qdrl_torchrl.models.shots.update_executions`, under its ``gradient``) and its acting
+    count from its steps (one execution per iteration, and one when the collector is built); its
+    evaluation count stays NaN, and so do its shots if it used shots.
     In a world without a solve threshold (the dynamic one) the means are over all runs.
     Columns: env, arch, arch_label, size_label, params, n_runs, n_solved, source ("counted",
     "derived" or "counted + derived"), then the mean over solved runs of executions_act,
@@ -355,10 +356,14 @@ def execution_statistics(runs: pd.DataFrame) -> pd.DataFrame:
             per_update = _derived_per_update(arch, r["layers"], env, r["batch_size"])
             if per_update is None:
                 continue
-            for k, v in per_update.items():
-                per_run.loc[i, k] = v * r["iterations"]
+            shift = r["gradient"] == "parameter_shift"
+            per_run.loc[i, "executions_learn"] = r["iterations"] * per_update[
+                "executions_learn_parameter_shift" if shift else "executions_learn"]
+            per_run.loc[i, "executions_learn_parameter_shift"] = (
+                r["iterations"] * per_update["executions_learn_parameter_shift"])
             per_run.loc[i, "executions_act"] = r["iterations"] + 1
-            per_run.loc[i, "shots_total"] = 0.0  # exact expectation values: no shots
+            # no shots with exact values; with shots the total needs the evaluation's count
+            per_run.loc[i, "shots_total"] = 0.0 if pd.isna(r["shots"]) else math.nan
         derived = per_run["executions_learn"].notna() & ~counted
         source = " + ".join(n for n, any_ in (("counted", counted.any()), ("derived", derived.any())) if any_)
         # per solved run; per run in a world without a solve threshold (the dynamic one)
@@ -366,7 +371,8 @@ def execution_statistics(runs: pd.DataFrame) -> pd.DataFrame:
         solved = per_run[per_run["solved"] == True] if thresholded else per_run  # noqa: E712 (True/False/None)
         rows.append({
             "env": env, "arch": arch, "arch_label": ARCH_LABELS.get(arch, arch), "size_label": size,
-            "params": g["params"].iloc[0], "n_runs": len(g), "n_solved": len(solved) if thresholded else math.nan, "source": source or "none",
+            "params": g["params"].iloc[0], "n_runs": len(g),
+            "n_solved": len(solved) if thresholded else math.nan, "source": source or "none",
             # NaN unless every solved run has the number (a mean over some runs would mislead)
             **{k: solved[k].mean(skipna=False) if len(solved) else math.nan
                for k in ("executions_act", "executions_eval", "executions_learn",
