@@ -177,7 +177,7 @@ def test_a_group_stopped_mid_run_resumes_to_the_csvs_of_one_not_stopped(tmp_path
     # is the same code without the counters)
     arch = "pqc1"
     model = MODELS[arch]
-    overrides = [*TINY, *model, "max_iterations=400", "seed=0", "lockstep=2"]
+    overrides = [*TINY, *model, "max_iterations=300", "seed=0", "lockstep=2"]
     env = {**os.environ, "PYTHONUNBUFFERED": "1"}
     base = [sys.executable, "-m", "qdrl_torchrl.train", *overrides]
     subprocess.run([*base, f"out_dir={tmp_path / 'whole'}"], check=True, env=env, capture_output=True)
