@@ -175,15 +175,13 @@ def test_a_member_in_a_group_equals_it_alone_in_a_group_of_one(tmp_path):
 def test_a_group_stopped_mid_run_resumes_to_the_csvs_of_one_not_stopped(tmp_path):
     # a PQC: its circuit/* counts too must go on from the checkpoints' counts (the NN's resume
     # is the same code without the counters)
-    arch = "pqc1"
-    model = MODELS[arch]
+    model, label = MODELS["pqc1"], "pqc1-L3"
     overrides = [*TINY, *model, "max_iterations=300", "seed=0", "lockstep=2"]
     env = {**os.environ, "PYTHONUNBUFFERED": "1"}
     base = [sys.executable, "-m", "qdrl_torchrl.train", *overrides]
     subprocess.run([*base, f"out_dir={tmp_path / 'whole'}"], check=True, env=env, capture_output=True)
     stopped = subprocess.Popen([*base, f"out_dir={tmp_path / 'stopped'}"], env=env, stdout=subprocess.PIPE,
                                stderr=subprocess.STDOUT, text=True)
-    label = "nn-16x16" if arch == "nn" else "pqc1-L3"
     checkpoints = [tmp_path / "stopped" / f"3x3-{label}-seed{s}" / "checkpoint.pt" for s in (0, 1)]
     deadline = time.monotonic() + 300
     while not all(p.is_file() for p in checkpoints) and time.monotonic() < deadline and stopped.poll() is None:
@@ -199,7 +197,7 @@ def test_a_group_stopped_mid_run_resumes_to_the_csvs_of_one_not_stopped(tmp_path
         _assert_same_scalars(tmp_path / "whole" / name, tmp_path / "stopped" / name)
         whole, stopped_summary = (json.loads((tmp_path / d / name / "summary.json").read_text())
                                   for d in ("whole", "stopped"))
-        assert whole.get("circuit") == stopped_summary.get("circuit") and ("circuit" in whole) == (arch != "nn")
+        assert "circuit" in whole and whole["circuit"] == stopped_summary["circuit"]
         meta = json.loads((tmp_path / "stopped" / name / "meta.json").read_text())
         assert len(meta["resumes"]) == 1
 
