@@ -8,8 +8,8 @@ One update on a batch of 64 transitions: the online network on ``s`` (with autog
 * ``shots, exact gradient``: ``ShotPQC(shots=N, gradient="exact")`` (N-shot values, autograd);
 * ``parameter shift``: ``ShotPQC(shots=N, gradient="parameter_shift")``: every value and every
   shifted circuit of every trainable rotation estimated from N shots;
-* ``noise``: ``NoisyPQC(noise=--noise)`` (depolarizing after every gate, exact values, density
-  matrix; up to 6 qubits, so not at 12).
+* ``noise``: ``NoisyPQC(noise=--noise)`` (depolarizing after every gate, exact values, the density
+  matrix in the Pauli basis; up to 6 qubits, so not at 12).
 
     python benchmarks/shots.py                       # the three cases of the table, 1 thread
     python benchmarks/shots.py --cases 3q-pqc3-L24 --repeats 11

@@ -511,9 +511,10 @@ def _check_circuit_execution(c: Config) -> None:
         raise ConfigError(f"arch.gradient: expected exact with arch.noise; got {a.gradient!r}")
     if (a.shots is not None or a.gradient != "exact" or noisy) and a.backend != "fast":
         raise ConfigError(f"arch.backend: expected fast with shots, parameter_shift or noise; got {a.backend!r}")
-    if (a.shots is not None or a.gradient != "exact" or noisy) and c.lockstep != 1:
-        # a lockstep group stacks exact noise-free circuits: it would drop the shots and the noise
-        raise ConfigError(f"lockstep: expected 1 with arch.shots, arch.gradient=parameter_shift or arch.noise; "
+    if (a.shots is not None or a.gradient != "exact") and c.lockstep != 1:
+        # a lockstep group stacks circuits of exact values (noisy or not): a member's shots would
+        # have to come from its own generator in its single run's order
+        raise ConfigError(f"lockstep: expected 1 with arch.shots or arch.gradient=parameter_shift; "
                           f"got {c.lockstep}")
 
 

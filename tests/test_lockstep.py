@@ -28,7 +28,8 @@ from qdrl_torchrl.plan import make_plan
 # 200 updates after a 64-step warm-up; evaluations at 0, 100, 200
 TINY = ["env=3x3", "max_iterations=200", "init_random_frames=64", "eval.every=100", "checkpoint_every=100",
         "progress=false"]
-MODELS = {"nn": ["arch=nn", "units=[16,16]"], "pqc1": ["arch=pqc1", "layers=3"]}
+MODELS = {"nn": ["arch=nn", "units=[16,16]"], "pqc1": ["arch=pqc1", "layers=3"],
+          "noisy": ["arch=pqc1", "layers=3", "arch.noise=0.01"]}  # depolarizing after every gate
 
 
 def _cfg(*overrides):

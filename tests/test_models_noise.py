@@ -1,5 +1,6 @@
-"""Depolarizing gate noise by density matrix (models/noise.py) against PennyLane ``default.mixed``
-with ``qml.DepolarizingChannel`` after every gate."""
+"""Depolarizing gate noise in the Pauli basis (models/noise.py) against PennyLane ``default.mixed``
+with ``qml.DepolarizingChannel`` after every gate; the stacked (lockstep) noisy circuit against
+its members alone."""
 
 from __future__ import annotations
 
@@ -11,8 +12,7 @@ import pytest
 import torch
 
 from qdrl_torchrl.models import CircuitSpec, ReuploadingPQC, get_circuit, make_qnet
-from qdrl_torchrl.models.noise import NoisyPQC, noisy_probabilities
-from qdrl_torchrl.models.shots import encoding_angles
+from qdrl_torchrl.models.noise import NoisyPQC
 
 qml = pytest.importorskip("pennylane")
 
@@ -33,7 +33,7 @@ def random_spec(seed: int, n_qubits: int, n_layers: int = 2, n_features: int = 3
                        activation=rng.choice(("atan", "identity")))
 
 
-def pennylane_noisy(spec, theta, lam, x, p, interface="numpy"):
+def pennylane_noisy(spec, theta, lam, x, p, interface="numpy", probs=False):
     """The circuit typed gate by gate from ``spec.blocks()``, a DepolarizingChannel after each
     gate on each of its wires, on ``default.mixed``."""
     act = (lambda v: qml.math.arctan(v)) if spec.activation == "atan" else (lambda v: v)
@@ -57,6 +57,8 @@ def pennylane_noisy(spec, theta, lam, x, p, interface="numpy"):
                     getattr(qml, GATES[g])(wires=[a, b])
                     qml.DepolarizingChannel(p, wires=a)
                     qml.DepolarizingChannel(p, wires=b)
+        if probs:
+            return qml.probs(wires=range(spec.n_qubits))
         out = []
         for qubits in spec.readout:
             obs = qml.PauliZ(qubits[0])
@@ -91,13 +93,27 @@ def test_noisy_expectations_match_pennylane_default_mixed(spec, p):
     assert np.abs(ours - ref).max() < 1e-5
 
 
-def test_superoperator_and_gate_by_gate_paths_agree():
+def test_noisy_probabilities_match_pennylane_default_mixed():
     spec = random_spec(16, 3)
     net = noisy(spec, 0.07, seed=3)
-    x = torch.randn(3, spec.n_features, dtype=torch.float64)
-    phi = encoding_angles(spec, net.input_scale, x)
-    gate_by_gate = noisy_probabilities(spec, net.theta, phi, 0.07)  # no channels: gate by gate
-    torch.testing.assert_close(net.probabilities(x), gate_by_gate, rtol=0, atol=1e-12)
+    x = torch.randn(2, spec.n_features, dtype=torch.float64, generator=torch.Generator().manual_seed(2))
+    theta, lam = net.theta.detach().numpy(), net.input_scale.detach().numpy()
+    ref = np.stack([np.array(pennylane_noisy(spec, theta, lam, xi, 0.07, probs=True)) for xi in x.numpy()])
+    np.testing.assert_allclose(net.probabilities(x).detach().numpy(), ref, rtol=0, atol=1e-10)
+
+
+def test_the_rotation_of_a_quaternion_is_its_su2_elements_action_on_paulis():
+    from qdrl_torchrl.models.noise import quat_to_so3
+    from qdrl_torchrl.models.simulator.common import quat_to_su2
+
+    q = torch.randn(5, 4, dtype=torch.float64)
+    q = q / q.norm(dim=-1, keepdim=True)
+    u = quat_to_su2(q)
+    paulis = [torch.tensor(m, dtype=torch.complex128) for m in ([[0, 1], [1, 0]], [[0, -1j], [1j, 0]], [[1, 0], [0, -1]])]
+    # R_ij = Tr(sigma_i U sigma_j U^dagger) / 2
+    ref = torch.stack([torch.stack([torch.einsum("ab,zbc,cd,zda->z", si, u, sj, u.mH).real / 2 for sj in paulis], -1)
+                       for si in paulis], -2)
+    torch.testing.assert_close(quat_to_so3(q), ref, rtol=0, atol=1e-12)
 
 
 def test_noisy_gradients_match_pennylane_backprop():
@@ -147,3 +163,34 @@ def test_noise_options_are_checked():
     assert type(module.module) is ReuploadingPQC  # p = 0: today's module
     module, _ = make_qnet("pqc1", 3, 3, layers=1, noise=1e-3)
     assert type(module.module) is NoisyPQC
+
+
+@pytest.mark.parametrize("spec", [get_circuit("pqc3", n_layers=4, n_features=3, n_actions=3), random_spec(19, 4)],
+                         ids=["pqc3", "random-4q"])
+def test_a_stacked_noisy_member_is_its_single_circuit_values_and_gradients(spec):
+    from qdrl_torchrl.models.noise import StackedNoisyPQC
+
+    singles = [noisy(spec, 0.02, seed=s) for s in range(3)]
+    stacked = StackedNoisyPQC.from_modules(singles)
+    x = torch.randn(3, 5, spec.n_features, dtype=torch.float64)
+    w = torch.randn(3, 5, len(spec.readout), dtype=torch.float64)
+    (stacked(x) * w).sum().backward()
+    for k, single in enumerate(singles):
+        torch.testing.assert_close(stacked(x)[k], single(x[k]), rtol=0, atol=1e-12)
+        (single(x[k]) * w[k]).sum().backward()
+        for name in ("theta", "input_scale", "output_scale"):
+            torch.testing.assert_close(getattr(stacked, name).grad[k], getattr(single, name).grad, rtol=0, atol=1e-12)
+        assert stacked.member(k).state_dict().keys() == single.state_dict().keys()
+        torch.testing.assert_close(stacked.member(k).theta, single.theta, rtol=0, atol=0)
+
+
+def test_stacking_refuses_shots_and_mixed_noise():
+    from qdrl_torchrl.models.noise import StackedNoisyPQC
+
+    spec = get_circuit("pqc3", n_layers=2, n_features=3, n_actions=3)
+    with pytest.raises(ValueError, match=r"modules\[1\].noise: expected that of modules\[0\] \(0.01\); got 0.02"):
+        StackedNoisyPQC.from_modules([NoisyPQC(spec, noise=0.01), NoisyPQC(spec, noise=0.02)])
+    with pytest.raises(ValueError, match=r"modules\[0\].shots: expected None"):
+        StackedNoisyPQC.from_modules([NoisyPQC(spec, noise=0.01, shots=100)])
+    with pytest.raises(ValueError, match=r"modules\[0\]: expected a NoisyPQC; got ReuploadingPQC"):
+        StackedNoisyPQC.from_modules([ReuploadingPQC(spec)])

@@ -337,11 +337,10 @@ def test_config_keys_default_to_exact_and_are_checked():
             _config("arch=pqc3", "env=3x3", *overrides)
     with pytest.raises(ConfigError, match="for arch=nn"):
         _config("arch=nn", "env=3x3", "arch.shots=10")
-    from qdrl_torchrl.config import Config
-
-    if "lockstep" in Config.__dataclass_fields__:  # lockstep groups stack exact circuits
-        with pytest.raises(ConfigError, match="lockstep: expected 1 with arch.shots"):
-            _config("arch=pqc3", "env=3x3", "arch.shots=10", "lockstep=2", "seed=0")
+    # lockstep groups stack circuits of exact values, noisy or not
+    with pytest.raises(ConfigError, match="lockstep: expected 1 with arch.shots or arch.gradient=parameter_shift; got 2"):
+        _config("arch=pqc3", "env=3x3", "arch.shots=10", "lockstep=2", "seed=0")
+    assert _config("arch=pqc3", "env=3x3", "arch.noise=0.001", "lockstep=2", "seed=0").lockstep == 2
 
 
 def test_shots_make_a_static_world_evaluate_all_its_episodes():

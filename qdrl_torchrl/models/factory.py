@@ -125,8 +125,9 @@ def make_qnet(
             None: exact expectation values.
         gradient: ``"exact"`` (autograd) or ``"parameter_shift"`` (shifted circuits, with
             ``shots`` each; :mod:`~qdrl_torchrl.models.shots`).
-        noise: depolarizing probability after every gate (exact density matrix, up to 6
-            qubits: :class:`~qdrl_torchrl.models.noise.NoisyPQC`); None or 0: noise-free.
+        noise: depolarizing probability after every gate (exact: the density matrix in the
+            Pauli basis, up to 6 qubits; :class:`~qdrl_torchrl.models.noise.NoisyPQC`); None or
+            0: noise-free.
 
     Returns:
         ``(module, n_params)``: the value module (``"observation"`` -> ``"action_value"``) and its

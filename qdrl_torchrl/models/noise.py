@@ -1,29 +1,45 @@
-"""Gate noise: a PQC with a depolarizing channel after every gate, simulated exactly by density
-matrix.
+r"""Gate noise: a PQC with a depolarizing channel after every gate, simulated exactly in the
+Pauli basis (the density matrix's coordinates ``r_P = Tr(P rho)``).
 
 **The noise model.**  After every gate, the single-qubit depolarizing channel of probability
 ``p`` acts on each qubit the gate touched (PennyLane's ``qml.DepolarizingChannel``):
 
 .. math::
 
-    \\mathcal D_p(\\rho) = (1 - p)\\,\\rho + \\tfrac p3 (X\\rho X + Y\\rho Y + Z\\rho Z)
-                      = \\lambda \\rho + (1 - \\lambda)\\, \\operatorname{Tr}_q(\\rho) \\otimes I/2,
-    \\qquad \\lambda = 1 - 4p/3,
+    \mathcal D_p(\rho) = (1 - p)\,\rho + \tfrac p3 (X\rho X + Y\rho Y + Z\rho Z)
+                      = \lambda \rho + (1 - \lambda)\, \operatorname{Tr}_q(\rho) \otimes I/2,
+    \qquad \lambda = 1 - 4p/3,
 
 after every rotation (encoding and variational) on its qubit, and after every entangler gate
 (CZ, CNOT, SWAP) on both of its qubits.
 
-**Why a density matrix.**  It is exact: the readout expectations (and their autograd gradients)
-are the noisy circuit's, with no sampling error of their own, so finite shots
+**Why exact, and why the Pauli basis.**  Exact: the readout expectations (and their autograd
+gradients) are the noisy circuit's, with no sampling error of their own, so finite shots
 (:mod:`~qdrl_torchrl.models.shots`) stay the only sampling noise and the two effects can be told
 apart; averaged Pauli trajectories would add a second sampling noise (and need many trajectories
-per input for small ``p``).  It is also cheap at the sizes it is for: at 6 qubits a density
-matrix is 4,096 numbers, as many as one 12-qubit state.  Two exact identities keep it short:
-``D`` commutes with every single-qubit unitary on its qubit (and on other qubits), so a qubit's
-block of ``m`` rotations with a channel after each is the block's SU(2) element followed by one
-channel of ``lambda^m`` (``D_p`` composes as ``lambda`` multiplies); the entangler's gates do not
-commute with it and are applied one by one, each a signed permutation of both indices of
-``rho``.
+per input for small ``p``).  The state is the density matrix written in the Pauli basis, the
+real vector ``r`` of its ``4^Q`` coordinates ``r_P = Tr(P rho)`` (``P`` a Pauli string; at 6
+qubits 4,096 numbers, as many as one 12-qubit state).  In that basis every operation of these
+circuits is small and real:
+
+=========================== ==================================================================
+operation                   on ``r``
+=========================== ==================================================================
+rotation block on qubit q   the ``SO(3)`` rotation of the block's ``SU(2)`` element on q's
+                            ``X, Y, Z`` components (``I`` unchanged)
+``D_p`` on qubit q          q's ``X, Y, Z`` components times ``lambda``
+CZ, CNOT, SWAP              a signed permutation of the Pauli strings (they are Clifford gates)
+readout ``prod_{q in R} Z`` the coordinate of that string: no sum at all
+=========================== ==================================================================
+
+``D`` commutes with every unitary on its qubit, so a block of ``m`` rotations with a channel
+after each is the block's rotation followed by one factor ``lambda^m``; a layer's fixed part
+(those factors, then the entangler's gates each followed by ``D`` on its two qubits) composes to
+one scaled signed permutation (one real product up to :data:`MATRIX_MAX_QUBITS` qubits, a
+gather above).  A layer is then ``Q`` small rotations and that map, all real, where the density
+matrix itself needs complex ``2^Q x 2^Q`` products on both sides; and a batch of circuits with
+parameters of their own (the members of a lockstep group, :class:`StackedNoisyPQC`) is one batch
+of samples.
 
 Example:
     >>> net = NoisyPQC(get_circuit("pqc3", n_layers=24, n_features=3, n_actions=3), noise=1e-3)
@@ -33,23 +49,23 @@ Example:
 
 from __future__ import annotations
 
+import itertools
+from collections.abc import Sequence
+
+import numpy as np
 import torch
 
 from qdrl_torchrl.models.circuits import CircuitSpec
 from qdrl_torchrl.models.pqc import ReuploadingPQC
 from qdrl_torchrl.models.shots import ReadoutSampler, check_shots, encoding_angles
-from qdrl_torchrl.models.simulator.common import entangler_permutation, kron_batched, quat_to_su2, readout_matrix
-from qdrl_torchrl.models.statevector import (
-    block_quaternions_per_qubit,
-    complex_dtype,
-    layer_angles,
-    layer_axes,
-    layer_groups,
-)
+from qdrl_torchrl.models.stacked import PARAMETER_NAMES, StackedReuploadingPQC
+from qdrl_torchrl.models.statevector import block_quaternions_per_qubit, layer_angles, layer_axes, layer_groups
 
-__all__ = ["NOISE_MAX_QUBITS", "SUPEROPERATOR_MAX_QUBITS", "NoisyPQC", "check_noise", "depolarize", "noisy_probabilities", "unitary_on_qubit"]
+__all__ = ["NOISE_MAX_QUBITS", "NoisyPQC", "PauliPlan", "StackedNoisyPQC", "check_noise", "noisy_pauli_vector",
+           "quat_to_so3"]
 
 NOISE_MAX_QUBITS = 6
+MATRIX_MAX_QUBITS = 4  # up to here a layer's fixed map is one (4^Q x 4^Q) product, above a gather
 
 
 def check_noise(p) -> float:
@@ -59,117 +75,155 @@ def check_noise(p) -> float:
     return float(p)
 
 
-def _split(rho: torch.Tensor, qubit: int, n: int) -> torch.Tensor:
-    """``rho (B, d, d)`` as ``(B, a, 2, r, a, 2, r)`` around ``qubit``."""
-    a, r = 2**qubit, 2 ** (n - qubit - 1)
-    return rho.reshape(rho.shape[0], a, 2, r, a, 2, r)
+# the Pauli matrices I, X, Y, Z (index 0-3 of a Pauli string's letter)
+_PAULI = np.array([[[1, 0], [0, 1]], [[0, 1], [1, 0]], [[0, -1j], [1j, 0]], [[1, 0], [0, -1]]])
+_GATES = {
+    "cz": np.diag([1, 1, 1, -1]).astype(complex),
+    "cnot": np.array([[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 0, 1], [0, 0, 1, 0]], dtype=complex),  # control first
+    "swap": np.array([[1, 0, 0, 0], [0, 0, 1, 0], [0, 1, 0, 0], [0, 0, 0, 1]], dtype=complex),
+}
 
 
-def unitary_on_qubit(rho: torch.Tensor, u: torch.Tensor, qubit: int, n: int) -> torch.Tensor:
-    """``U rho U^dagger`` with ``u (B, 2, 2)`` on ``qubit`` of density matrices ``(B, d, d)``."""
-    out = torch.einsum("zab,zibjkcl,zdc->ziajkdl", u, _split(rho, qubit, n), u.conj())
-    return out.reshape(rho.shape)
+def _two_qubit_action(gate: str) -> dict[tuple[int, int], tuple[tuple[int, int], int]]:
+    """``G^dagger (P_a (x) P_b) G = s (P'_a (x) P'_b)`` for the 16 pairs: ``(a, b) -> ((a', b'), s)``
+    (a Clifford gate maps Pauli strings to signed Pauli strings), so that ``G rho G^dagger`` has
+    ``r'_{P} = s r_{P'}``."""
+    g = _GATES[gate]
+    pairs = {(a, b): np.kron(_PAULI[a], _PAULI[b]) for a in range(4) for b in range(4)}
+    out = {}
+    for key, p in pairs.items():
+        m = g.conj().T @ p @ g
+        for image, q in pairs.items():
+            s = np.trace(q @ m).real / 4
+            if abs(abs(s) - 1) < 1e-12:
+                out[key] = (image, int(round(s)))
+                break
+    return out
 
 
-def depolarize(rho: torch.Tensor, lam: float, qubit: int, n: int) -> torch.Tensor:
-    """``lambda rho + (1 - lambda) Tr_q(rho) (x) I / 2`` (``D_p`` with ``lambda = 1 - 4p/3``)."""
-    if lam == 1:
-        return rho
-    s = _split(rho, qubit, n)
-    tr = s[:, :, 0, :, :, 0, :] + s[:, :, 1, :, :, 1, :]  # (B, a, r, a, r)
-    eye = torch.eye(2, dtype=rho.dtype, device=rho.device).view(1, 1, 2, 1, 1, 2, 1)
-    out = lam * s + (0.5 * (1 - lam)) * tr.unsqueeze(2).unsqueeze(5) * eye
-    return out.reshape(rho.shape)
+class PauliPlan:
+    """A spec's fixed data in the Pauli basis, for depolarizing probability ``p``: per layer its
+    fixed map ``r <- weight * r[index]`` (the blocks' ``lambda^m``, then the entangler's gates
+    each with ``D`` on its qubits), the initial state and the readout strings.  Flat Pauli
+    index ``sum_q P_q 4^(Q-1-q)`` (qubit 0 the most significant)."""
 
+    def __init__(self, spec: CircuitSpec, p: float):
+        n = spec.n_qubits
+        lam = 1 - 4 * check_noise(p) / 3
+        letters = np.array(list(itertools.product(range(4), repeat=n)), dtype=np.int64).reshape(4**n, n)
+        flat = lambda lt: (lt * 4 ** np.arange(n - 1, -1, -1)).sum(-1)  # noqa: E731
+        moves = [(g, a, b, _two_qubit_action(g)) for g, a, b in spec.entangler]
 
-class _NoisyEntangler:
-    """The entangler's gates one by one, each a signed permutation ``rho -> S P rho P^T S``."""
+        def fixed_map(axes: tuple[str, ...]):
+            index, weight = np.arange(4**n), np.ones(4**n)
+            stages = [("depolarize", q, lam ** len(axes[q])) for q in range(n)]
+            for g, a, b, action in moves:
+                stages += [("gate", (a, b), action), ("depolarize", a, lam), ("depolarize", b, lam)]
+            for kind, where, what in stages:
+                if kind == "depolarize":  # r'[i] = f r[i] where string i has X, Y or Z on qubit q
+                    weight = weight * np.where(letters[:, where] != 0, what, 1.0)
+                    continue
+                a, b = where  # r'[i] = s_i r[pi_i]; composed: index <- index[pi], weight <- s * weight[pi]
+                image = letters.copy()
+                sign = np.ones(4**n)
+                for i, row in enumerate(letters):
+                    (pa, pb), s = what[(row[a], row[b])]
+                    image[i, a], image[i, b], sign[i] = pa, pb, s
+                pi = flat(image)
+                index, weight = index[pi], sign * weight[pi]
+            return torch.from_numpy(index), torch.from_numpy(weight)
 
-    def __init__(self, spec: CircuitSpec):
-        self.gates = [(g, entangler_permutation([g], spec.n_qubits)) for g in spec.entangler]
+        self.spec, self.p, self.n_qubits = spec, float(p), n
+        self.layers = [fixed_map(axes) for axes in layer_axes(spec)]
+        start = np.zeros(4**n)
+        start[flat(np.array([[0 if q == 0 else 3 for q in bits] for bits in itertools.product(range(2), repeat=n)]))] = 1
+        self.start = torch.from_numpy(start)  # |0..0><0..0|: r_P = 1 for P in {I, Z}^Q
+        self.readout = torch.tensor([int(flat(np.array([3 if q in r else 0 for q in range(n)]))) for r in spec.readout])
         self._cast = {}
 
-    def __call__(self, rho: torch.Tensor, lam: float, n: int) -> torch.Tensor:
-        for gate, (perm, sign) in self.gates:
-            key = (gate, rho.dtype, rho.device)
-            if key not in self._cast:
-                self._cast[key] = (perm.to(rho.device), sign.to(device=rho.device, dtype=rho.dtype))
-            perm, sign = self._cast[key]
-            rho = rho[:, perm][:, :, perm] * (sign[:, None] * sign[None, :])
-            for q in gate[1:]:
-                rho = depolarize(rho, lam, q, n)
-        return rho
+    def z_string(self, qubits: Sequence[int]) -> int:
+        """The flat index of ``prod_{q in qubits} Z_q``."""
+        return sum(3 * 4 ** (self.n_qubits - 1 - q) for q in qubits)
+
+    def cast(self, dtype, device) -> dict:
+        """The plan in ``dtype`` and on ``device``: a layer's fixed map as the matrix ``M`` of
+        ``r <- M r`` up to :data:`MATRIX_MAX_QUBITS` qubits (one product), else ``(index,
+        weight)`` (a gather)."""
+        key = (dtype, device)
+        if key not in self._cast:
+            layers = []
+            for index, weight in self.layers:
+                if self.n_qubits <= MATRIX_MAX_QUBITS:
+                    m = torch.zeros(4**self.n_qubits, 4**self.n_qubits, dtype=torch.float64)
+                    m[torch.arange(4**self.n_qubits), index] = weight
+                    layers.append(m.to(device=device, dtype=dtype))
+                else:
+                    layers.append((index.to(device), weight.to(device=device, dtype=dtype)))
+            self._cast[key] = {"layers": layers, "start": self.start.to(device=device, dtype=dtype),
+                               "readout": self.readout.to(device)}
+        return self._cast[key]
 
 
-def _layer_channels(spec: CircuitSpec, lam: float) -> list[torch.Tensor]:
-    """Per layer, the fixed (sample-independent) part of its channel as a real ``(d^2, d^2)``
-    superoperator on row-major ``vec(rho)``: every qubit's block channel ``D^{lambda^m}``, then the
-    entangler gates each followed by ``D`` on its qubits.  Built once by applying the channel to
-    the ``d^2`` basis matrices."""
-    n, d = spec.n_qubits, 2**spec.n_qubits
-    ent = _NoisyEntangler(spec)
-    out = {}
-    for axes in layer_axes(spec):
-        if axes in out:
-            continue
-        basis = torch.eye(d * d, dtype=torch.complex128).reshape(d * d, d, d)
-        rho = basis
-        for q in range(n):
-            rho = depolarize(rho, lam ** len(axes[q]), q, n)
-        rho = ent(rho, lam, n)
-        out[axes] = rho.reshape(d * d, d * d).t().real.contiguous()  # column j: the image of basis j
-    return [out[axes] for axes in layer_axes(spec)]
+def quat_to_so3(q: torch.Tensor) -> torch.Tensor:
+    """The rotation ``R (..., 3, 3)`` of unit quaternions ``q (..., 4)`` (the ``SU(2)`` element
+    ``w I - i(x X + y Y + z Z)``) on Bloch vectors: ``U sigma_j U^dagger = sum_i R_ij sigma_i``."""
+    w, x, y, z = q.unbind(-1)
+    rows = (
+        (1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)),
+        (2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)),
+        (2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)),
+    )
+    return torch.stack([torch.stack(r, -1) for r in rows], -2)
 
 
-SUPEROPERATOR_MAX_QUBITS = 4  # up to here a layer's fixed channel is one (d^2 x d^2) matrix
+def _on_pauli_letters(rot: torch.Tensor) -> torch.Tensor:
+    """``R (..., 3, 3)`` as the ``(..., 4, 4)`` map of a qubit's letter ``(I, X, Y, Z)``."""
+    out = torch.nn.functional.pad(rot, (1, 0, 1, 0))
+    corner = torch.zeros(4, 4, dtype=rot.dtype, device=rot.device)
+    corner[0, 0] = 1
+    return out + corner
 
 
-def noisy_probabilities(spec: CircuitSpec, theta: torch.Tensor, phi: torch.Tensor, p: float,
-                        channels: list[torch.Tensor] | None = None) -> torch.Tensor:
-    """Basis-state probabilities ``(B, 2^Q)`` of the circuit with ``D_p`` after every gate.
+def noisy_pauli_vector(plan: PauliPlan, theta: torch.Tensor, phi: torch.Tensor) -> torch.Tensor:
+    """The final states' Pauli coordinates ``r (B, 4^Q)`` of the circuit with ``D_p`` after every
+    gate.
 
     Args:
-        theta: ``(L + initial_block, Q, n_var)``; phi: ``(B, L, Q, n_enc)`` encoding angles.
-        p: the depolarizing probability.
-        channels: the layers' fixed channels (:func:`_layer_channels`, cast to ``theta``'s
-            dtype); given, a layer is ``rho <- N_t vec(U rho U^dagger)`` with ``U`` the
-            Kronecker product of the layer's blocks (a few operations per layer, up to
-            :data:`SUPEROPERATOR_MAX_QUBITS` qubits); else gate by gate.
+        plan: the spec's :class:`PauliPlan` (its ``p``).
+        theta: ``(L + initial_block, Q, n_var)``, or ``(B, L + initial_block, Q, n_var)`` (a
+            circuit of its own per sample: the members of a lockstep group).
+        phi: ``(B, L, Q, n_enc)`` encoding angles (after the activation).
 
-    Differentiable (plain torch operations) in ``theta`` and ``phi``.
+    Differentiable (plain real torch operations) in ``theta`` and ``phi``.
     """
-    n, d, b = spec.n_qubits, 2**spec.n_qubits, phi.shape[0]
-    lam = 1 - 4 * p / 3
-    rho = torch.zeros(b, d, d, dtype=complex_dtype(theta.dtype), device=theta.device)
-    rho[:, 0, 0] = 1
-    angles = layer_angles(spec, theta.expand(b, *theta.shape), phi)
+    spec, n, b = plan.spec, plan.n_qubits, phi.shape[0]
+    fixed = plan.cast(theta.dtype, theta.device)
+    angles = layer_angles(spec, theta if theta.ndim == 4 else theta.expand(b, *theta.shape), phi)
     axes_list = layer_axes(spec)
-    if channels is not None:
-        # every layer's Kronecker product of its blocks at once (a group of layers shares axes)
-        layer_u = []
-        for g in layer_groups(spec):
-            su2 = quat_to_su2(block_quaternions_per_qubit(torch.stack([angles[t] for t in g]), axes_list[g[0]]))
-            layer_u += list(kron_batched(list(su2.unbind(2))).unbind(0))  # G x (B, d, d)
-        for u, channel in zip(layer_u, channels):
-            rho = u @ rho @ u.mH
-            rho = (rho.reshape(b, d * d) @ channel.t().to(rho.dtype)).reshape(b, d, d)
-        return torch.diagonal(rho, dim1=-2, dim2=-1).real
-    ent = _NoisyEntangler(spec)
-    for a, axes in zip(angles, axes_list):
-        su2 = quat_to_su2(block_quaternions_per_qubit(a, axes))  # (B, Q, 2, 2)
-        for q in range(n):  # the block, then its m channels as one (they commute with it)
-            rho = depolarize(unitary_on_qubit(rho, su2[:, q], q, n), lam ** len(axes[q]), q, n)
-        rho = ent(rho, lam, n)
-    return torch.diagonal(rho, dim1=-2, dim2=-1).real
+    rotations = []
+    for g in layer_groups(spec):  # every layer of a group (same axes) at once
+        quats = block_quaternions_per_qubit(torch.stack([angles[t] for t in g]), axes_list[g[0]])
+        rot = _on_pauli_letters(quat_to_so3(quats))  # (G, B, Q, 4, 4)
+        rotations += list(rot.permute(0, 2, 3, 4, 1).unbind(0))  # G x (Q, 4, 4, B): the batch last
+    # strings first, the batch last and contiguous: a letter's rotation is then a broadcast
+    # product and a sum (one vectorised pass over the batch), not B tiny matrix products
+    r = fixed["start"].unsqueeze(1).expand(4**n, b)
+    for rot, fixed_map in zip(rotations, fixed["layers"]):
+        for q in range(n):
+            a, c = 4**q, 4 ** (n - q - 1)
+            r = (rot[q].reshape(1, 4, 4, 1, b) * r.reshape(a, 1, 4, c, b)).sum(2).reshape(4**n, b)
+        r = fixed_map @ r if isinstance(fixed_map, torch.Tensor) else r[fixed_map[0]] * fixed_map[1].unsqueeze(1)
+    return r.t()
 
 
 class NoisyPQC(ReuploadingPQC):
     """A :class:`ReuploadingPQC` with depolarizing noise ``p`` after every gate (see the module
     docstring), up to :data:`NOISE_MAX_QUBITS` qubits; exact expectation values, or ``N``-shot
-    estimates with ``shots``.  Gradients: autograd through the density matrix (``"exact"``).
+    estimates with ``shots``.  Gradients: autograd through the Pauli-basis simulation
+    (``"exact"``).
 
     Same parameters, state dict, shapes and optimiser groups as ``ReuploadingPQC(spec)``;
-    ``noise=0`` gives the noise-free circuit (to float precision, by density matrix).
+    ``noise=0`` gives the noise-free circuit (to float precision).
 
     Example:
         >>> net = NoisyPQC(get_circuit("pqc1", n_layers=36, n_features=3, n_actions=3), noise=1e-4)
@@ -178,36 +232,124 @@ class NoisyPQC(ReuploadingPQC):
     def __init__(self, spec: CircuitSpec, *, noise: float, shots: int | None = None,
                  generator: torch.Generator | None = None):
         if spec.n_qubits > NOISE_MAX_QUBITS:
-            raise ValueError(f"noise: expected a circuit of at most {NOISE_MAX_QUBITS} qubits (density "
-                             f"matrix); got {spec.n_qubits}")
+            raise ValueError(f"noise: expected a circuit of at most {NOISE_MAX_QUBITS} qubits (the "
+                             f"state has 4^Q coordinates); got {spec.n_qubits}")
         super().__init__(spec)
         self.noise, self.shots, self.generator = check_noise(noise), check_shots(shots), generator
         self.gradient = "exact"
         self.sampler = ReadoutSampler(spec)
-        self._readout = readout_matrix(spec.readout, spec.n_qubits)
-        small = spec.n_qubits <= SUPEROPERATOR_MAX_QUBITS
-        self._channels = _layer_channels(spec, 1 - 4 * self.noise / 3) if small else None
-        self._channels_cast = {}
+        self.pauli = PauliPlan(spec, self.noise)
+        self._subsets = torch.tensor([self.pauli.z_string(s) for s in self.sampler.subsets])
 
     def extra_repr(self) -> str:
         return f"{super().extra_repr()}, noise={self.noise}, shots={self.shots}"
 
+    def pauli_vector(self, x: torch.Tensor) -> torch.Tensor:
+        """The final states' Pauli coordinates ``(B, 4^Q)`` for observations ``x (B, F)``."""
+        return noisy_pauli_vector(self.pauli, self.theta, encoding_angles(self.spec, self.input_scale, x))
+
     def probabilities(self, x: torch.Tensor) -> torch.Tensor:
-        """Noisy basis-state probabilities ``(B, 2^Q)`` of observations ``x (B, F)``."""
-        phi = encoding_angles(self.spec, self.input_scale, x)
-        channels = None
-        if self._channels is not None:
-            key = (self.theta.dtype, self.theta.device)
-            if key not in self._channels_cast:
-                self._channels_cast[key] = [c.to(device=key[1], dtype=key[0]) for c in self._channels]
-            channels = self._channels_cast[key]
-        return noisy_probabilities(self.spec, self.theta, phi, self.noise, channels)
+        """Noisy basis-state probabilities ``(B, 2^Q)`` of observations ``x (B, F)``: ``p(b) =
+        2^-Q sum_{S} (-1)^{|b & S|} <Z_S>`` over the ``2^Q`` strings of ``Z`` and ``I``."""
+        r = self.pauli_vector(x)
+        n = self.spec.n_qubits
+        bits = torch.arange(2**n)
+        strings = [[q for q in range(n) if s >> (n - 1 - q) & 1] for s in range(2**n)]
+        z = r[:, [self.pauli.z_string(S) for S in strings]]
+        signs = torch.stack([(-1.0) ** sum((bits >> (n - 1 - q)) & 1 for q in S) if S else torch.ones(2**n)
+                             for S in strings]).to(dtype=r.dtype, device=r.device)
+        return z @ signs / 2**n
 
     def expectations(self, x: torch.Tensor) -> torch.Tensor:
-        probs = self.probabilities(x)
-        exact = probs @ self._readout.to(device=probs.device, dtype=probs.dtype)
-        if self.shots is None:
-            return exact
-        marginal = probs.detach() @ self.sampler.cast(probs.dtype, probs.device)["marginal"]
-        values = self.sampler.estimate(marginal, self.shots, self.generator)
-        return values + (exact - exact.detach())  # the estimates, with the exact gradient
+        return _readout_values(self, self.pauli_vector(x))
+
+
+def _readout_values(net, r: torch.Tensor) -> torch.Tensor:
+    """The readouts ``(B, n_actions)`` of Pauli vectors ``r (B, 4^Q)``: exact, or ``net.shots``
+    draws per row from the readout qubits' outcome distribution (with the exact gradient)."""
+    exact = r[:, net.pauli.cast(r.dtype, r.device)["readout"]]
+    if net.shots is None:
+        return exact
+    marginal = net.sampler.marginal_from_subsets(r.detach()[:, net._subsets.to(r.device)])
+    values = net.sampler.estimate(marginal, net.shots, net.generator)
+    return values + (exact - exact.detach())  # the estimates, with the exact gradient
+
+
+class StackedNoisyPQC(StackedReuploadingPQC):
+    """``K`` :class:`NoisyPQC` of one spec and one noise ``p``, exact values, with a leading
+    member axis (the members of a lockstep group): one call evaluates every member on its own
+    batch, all ``K B`` circuits as one batch of the Pauli-basis simulation.
+
+    Parameters, shapes, :meth:`from_modules`, :meth:`member` and :meth:`unstack` as
+    :class:`~qdrl_torchrl.models.stacked.StackedReuploadingPQC`'s, the singles being
+    :class:`NoisyPQC`.  Finite shots are not stacked (each member's draws would have to come from
+    its own generator in its single run's order).
+
+    Example:
+        >>> spec = get_circuit("pqc3", n_layers=24, n_features=3, n_actions=3)
+        >>> singles = [NoisyPQC(spec, noise=1e-3) for _ in range(3)]
+        >>> net = StackedNoisyPQC.from_modules(singles)
+        >>> torch.allclose(net(torch.ones(3, 3))[2], singles[2](torch.ones(3)), atol=1e-6)
+        True
+    """
+
+    def __init__(self, spec: CircuitSpec, n_members: int, *, noise: float):
+        if spec.n_qubits > NOISE_MAX_QUBITS:
+            raise ValueError(f"noise: expected a circuit of at most {NOISE_MAX_QUBITS} qubits (the "
+                             f"state has 4^Q coordinates); got {spec.n_qubits}")
+        super().__init__(spec, n_members)
+        self.noise, self.shots, self.generator, self.gradient = check_noise(noise), None, None, "exact"
+        self.sampler = ReadoutSampler(spec)
+        self.pauli = PauliPlan(spec, self.noise)
+        self._subsets = torch.tensor([self.pauli.z_string(s) for s in self.sampler.subsets])
+        self._table = torch.tensor(spec.feature_table, dtype=torch.int64)
+
+    @classmethod
+    def from_modules(cls, modules: Sequence[NoisyPQC]) -> StackedNoisyPQC:
+        """The stack of ``modules`` (``K >= 1`` :class:`NoisyPQC` of one spec and noise, exact
+        values), their parameters copied in their dtype and device."""
+        modules = list(modules)
+        if not modules:
+            raise ValueError("modules: expected a non-empty sequence of NoisyPQC; got none")
+        first = modules[0]
+        for i, m in enumerate(modules):
+            if type(m) is not NoisyPQC:
+                raise ValueError(f"modules[{i}]: expected a NoisyPQC; got {type(m).__name__}")
+            if m.shots is not None:
+                raise ValueError(f"modules[{i}].shots: expected None (exact values; shots are not "
+                                 f"stacked); got {m.shots!r}")
+            for attr in ("spec", "noise"):
+                if getattr(m, attr) != getattr(first, attr):
+                    raise ValueError(f"modules[{i}].{attr}: expected that of modules[0] "
+                                     f"({getattr(first, attr)!r}); got {getattr(m, attr)!r}")
+        out = cls(first.spec, len(modules), noise=first.noise)
+        out.to(dtype=first.theta.dtype, device=first.theta.device)
+        with torch.no_grad():
+            for name in PARAMETER_NAMES:
+                getattr(out, name).copy_(torch.stack([getattr(m, name).detach() for m in modules]))
+        return out
+
+    def member(self, k: int) -> NoisyPQC:
+        """Member ``k`` as a single :class:`NoisyPQC` holding a copy of its parameters."""
+        if isinstance(k, bool) or not isinstance(k, int) or not -self.n_members <= k < self.n_members:
+            raise ValueError(f"k: expected an int in [0, {self.n_members}); got {k!r}")
+        single = NoisyPQC(self.spec, noise=self.noise)
+        single.to(dtype=self.theta.dtype, device=self.theta.device)
+        with torch.no_grad():
+            for name in PARAMETER_NAMES:
+                getattr(single, name).copy_(getattr(self, name)[k])
+        return single
+
+    def extra_repr(self) -> str:
+        s = self.spec
+        return (f"n_members={self.n_members}, circuit={s.name!r}, n_qubits={s.n_qubits}, "
+                f"n_layers={s.n_layers}, noise={self.noise}")
+
+    def expectations(self, x: torch.Tensor) -> torch.Tensor:
+        """Readout expectations ``(K, B, n_actions)`` of observations ``x (K, B, n_features)``."""
+        k, b = x.shape[:2]
+        v = self.input_scale.unsqueeze(1) * x[:, :, self._table.to(x.device)]  # (K, B, L, Q, n_enc)
+        phi = torch.atan(v) if self.spec.activation == "atan" else v
+        theta = self.theta.unsqueeze(1).expand(k, b, *self.theta.shape[1:])
+        r = noisy_pauli_vector(self.pauli, theta.reshape(k * b, *theta.shape[2:]), phi.reshape(k * b, *phi.shape[2:]))
+        return _readout_values(self, r).reshape(k, b, -1)

@@ -8,7 +8,8 @@ part                how the K members share it
 env                 :class:`MemberEnvs`: one TorchRL env of batch ``[K]``, member ``k`` its own
                     gymnasium env (own pybullet client), seeded with its seed; one ``Collector``
 Q-network           the members' parameters stacked on a leading axis (``StackedMLP``,
-                    ``StackedReuploadingPQC``): one batched call acts, learns and evaluates for all
+                    ``StackedReuploadingPQC``, ``StackedNoisyPQC``): one batched call acts,
+                    learns and evaluates for all
 random streams      member ``k`` draws its warm-up actions, exploration and replay indices from its
                     own ``torch.Generator``, started where the single run's global generator is
                     after building its network: the same numbers as its single run
@@ -47,6 +48,7 @@ from torchrl.data import Bounded, Categorical, Composite, Unbounded
 from torchrl.envs import EnvBase
 
 from qdrl_torchrl.models import make_qnet
+from qdrl_torchrl.models.noise import NoisyPQC, StackedNoisyPQC
 from qdrl_torchrl.models.stacked import StackedReuploadingPQC
 from qdrl_torchrl.models.stacked_mlp import StackedMLP
 from qdrl_torchrl.models.value_module import QuantumValueModule
@@ -312,7 +314,12 @@ def stack_qnets(plan: RunPlan, nets: list) -> torch.nn.Module:
     """The members' single Q-networks (``QuantumValueModule`` of an MLP or a PQC) as one stacked
     ``QuantumValueModule``."""
     singles = [net.module for net in nets]
-    stacked = StackedMLP.from_modules(singles) if plan.circuit is None else StackedReuploadingPQC.from_modules(singles)
+    if plan.circuit is None:
+        stacked = StackedMLP.from_modules(singles)
+    elif isinstance(singles[0], NoisyPQC):
+        stacked = StackedNoisyPQC.from_modules(singles)
+    else:
+        stacked = StackedReuploadingPQC.from_modules(singles)
     return QuantumValueModule(stacked)
 
 
