@@ -12,7 +12,9 @@ field              what it is
 ``n_features``     observation length of the world (3 static, 12 dynamic)
 ``n_actions``      number of discrete actions (3 for the Turtlebot worlds)
 ``circuit``        the PQC's ``CircuitSpec`` (None for the NN), readout included
-``arch``, ``size`` the run's label: ``("pqc1", "L36")``, ``("nn", "256x128")``, ``("hea", "L20")``
+``arch``, ``size`` the run's label: ``("pqc1", "L36")``, ``("nn", "256x128")``, ``("hea", "L20")``;
+                   a circuit with shots or noise adds ``models.factory.execution_variant``'s
+                   tokens: ``("pqc3", "L24-N1000-shift")``, ``("pqc3", "L24-p0.001")``
 ``eval_mode``      ``training.evaluation.eval_mode`` of the world
 ``torch_threads``  threads for this process (``auto`` resolved: ``training/threads.py``)
 ``run_dir``        where the run's files go (None until :func:`with_run`)
@@ -101,6 +103,7 @@ def make_plan(config: Config, *, parallel_jobs: int = 1, cores: int | None = Non
     ``torch_threads=auto``.
     """
     from qdrl_torchrl.models import make_circuit, model_label
+    from qdrl_torchrl.models.factory import execution_variant
     from qdrl_torchrl.training.evaluation import eval_mode
     from qdrl_torchrl.training.threads import available_cores, resolve_torch_threads
 
@@ -118,6 +121,8 @@ def make_plan(config: Config, *, parallel_jobs: int = 1, cores: int | None = Non
         arch, size = model_label("pqc", circuit=spec)
     else:  # arch=pqc1 / pqc3: the registered circuit of that name
         arch, size = model_label(config.arch.name, layers=config.layers)
+    a = config.arch  # finite shots, parameter shift, noise: a run name of their own ("L24-p0.001")
+    size = "-".join((size, *execution_variant(a.shots, a.gradient, a.noise)))
     threads = resolve_torch_threads(config.torch_threads, arch=config.arch.name,
                                     n_qubits=None if spec is None else spec.n_qubits,
                                     cores=available_cores() if cores is None else cores,

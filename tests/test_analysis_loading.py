@@ -50,6 +50,26 @@ def test_run_name_and_size_labels():
     assert size_label("pqc1", size="L36") == "L=36"
 
 
+def test_a_circuit_executed_with_noise_or_shots_is_a_configuration_of_its_own(tmp_path):
+    import yaml
+
+    from qdrl_torchrl.analysis import step_statistics
+
+    variants = {"L24": {}, "L24-p0.001": {"noise": 0.001}, "L24-N1000-shift": {"shots": 1000, "gradient": "parameter_shift"}}
+    for size, arch in variants.items():
+        for seed in (0, 1):
+            d = write_run(tmp_path, "3x3", "pqc3", size, seed, [-2, 11], layers=24, params=444, eval_every=1000,
+                          max_iterations=4000, threshold=10.5)
+            cfg = yaml.safe_load((d / "config.yaml").read_text())
+            cfg["arch"].update(arch)
+            (d / "config.yaml").write_text(yaml.safe_dump(cfg))
+    runs = load_sweep(tmp_path).runs
+    stats = step_statistics(runs)
+    assert sorted(stats["size_label"]) == ["L=24", "L=24 N1000 shift", "L=24 p0.001"]
+    assert list(stats["n_runs"]) == [2, 2, 2]
+    assert sorted(runs["noise"].dropna()) == [0.001, 0.001]
+
+
 def test_find_run_dirs_ignores_hidden_and_nested(sweep):
     dirs = find_run_dirs(sweep)
     names = {d.name for d in dirs}

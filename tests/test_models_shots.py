@@ -343,6 +343,16 @@ def test_config_keys_default_to_exact_and_are_checked():
     assert _config("arch=pqc3", "env=3x3", "arch.noise=0.001", "lockstep=2", "seed=0").lockstep == 2
 
 
+def test_shots_and_noise_give_a_run_name_of_their_own():
+    """A sweep over shots or noise never puts two of its runs, or an exact run, in one run dir."""
+    from qdrl_torchrl.plan import make_plan
+
+    sizes = [make_plan(_config("arch=pqc3", "env=3x3", "layers=2", *extra)).size for extra in (
+        (), ("arch.noise=0.001",), ("arch.noise=0.0001",), ("arch.shots=1000",),
+        ("arch.shots=1000", "arch.gradient=parameter_shift"), ("arch.noise=0",))]
+    assert sizes == ["L2", "L2-p0.001", "L2-p0.0001", "L2-N1000", "L2-N1000-shift", "L2"]
+
+
 def test_shots_make_a_static_world_evaluate_all_its_episodes():
     """With shot noise the greedy policy is random: one episode no longer stands for ten."""
     from qdrl_torchrl.plan import make_plan

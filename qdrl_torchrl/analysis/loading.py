@@ -109,6 +109,7 @@ RUN_COLUMNS = [
     "cpu_s_per_1k",  # the process's CPU seconds (summary, else time/cpu_s) per 1,000 iterations
     "solved_threshold", "eval_every", "eval_episodes", "eval_mode", "batch_size",
     "shots", "gradient",  # config arch.shots (NaN: exact values) and arch.gradient ("exact" if unset)
+    "noise",  # config arch.noise: depolarizing p after every gate (NaN: none)
     # a PQC run's circuit executions and shots as it counted them (summary.json "circuit"; NaN
     # for an NN and for runs from before the counters): see CIRCUIT_COUNTS
     "executions_act", "executions_eval", "executions_learn", "executions_learn_parameter_shift",
@@ -229,6 +230,16 @@ def parse_run_name(name: str) -> dict[str, Any]:
     d: dict[str, Any] = m.groupdict()
     d["seed"] = int(d["seed"])
     return d
+
+
+def _execution_variant(arch_cfg: dict) -> tuple[str, ...]:
+    """``models.factory.execution_variant`` of a run's ``arch`` config (numbers only; anything
+    else was refused when the run started)."""
+    from qdrl_torchrl.models.factory import execution_variant
+
+    number = lambda v: v if isinstance(v, (int, float)) and not isinstance(v, bool) else None  # noqa: E731
+    return execution_variant(number(arch_cfg.get("shots")), arch_cfg.get("gradient") or "exact",
+                             number(arch_cfg.get("noise")))
 
 
 def size_label(arch: str | None, layers: Any = None, units: Any = None, size: str | None = None) -> str:
@@ -443,7 +454,8 @@ def load_run_record(run_dir: str | Path, root: str | Path | None = None) -> tupl
         "arch": arch,
         "arch_label": arch_label(arch),
         "size": size,
-        "size_label": size_label(arch, layers, units, size),
+        # a circuit executed with shots or noise is a configuration of its own ("L=24 p0.001")
+        "size_label": " ".join((size_label(arch, layers, units, size), *_execution_variant(arch_cfg))),
         "layers": _num(layers),
         "units": tuple(int(u) for u in units) if units is not None else None,
         "params": _num(_first(s.params, m.params)),  # meta: runs still going
@@ -469,6 +481,7 @@ def load_run_record(run_dir: str | Path, root: str | Path | None = None) -> tupl
         "batch_size": _num(algo.get("batch_size")),
         "shots": _num(arch_cfg.get("shots")),
         "gradient": arch_cfg.get("gradient") or "exact",
+        "noise": _num(arch_cfg.get("noise")),
         **{k: _num(counts.get(k)) for k in CIRCUIT_COUNTS},
         "counts_restarted": restarted,
         "lockstep": group_size,

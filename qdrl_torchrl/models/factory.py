@@ -88,6 +88,26 @@ def model_label(
     return name, f"L{int(layers)}"
 
 
+def execution_variant(shots: int | None = None, gradient: str = "exact", noise: float | None = None) -> tuple[str, ...]:
+    """How a PQC's circuits are executed, as tokens of its run name and analysis label: none for
+    exact, noise-free values (the paper's), else ``N<shots>``, ``shift`` (parameter-shift
+    gradients) and ``p<noise>`` in that order, so that runs of one circuit executed differently
+    never share a run directory or a row of a table.
+
+    Example:
+        >>> execution_variant(1000, "parameter_shift"), execution_variant(noise=1e-3), execution_variant()
+        (('N1000', 'shift'), ('p0.001',), ())
+    """
+    out = []
+    if shots is not None:
+        out.append(f"N{int(shots)}")
+    if gradient == "parameter_shift":
+        out.append("shift")
+    if noise:
+        out.append(f"p{float(noise):g}")
+    return tuple(out)
+
+
 def make_qnet(
     arch: str,
     n_features: int,
