@@ -17,9 +17,9 @@ from qdrl_torchrl.analysis import (
 )
 
 try:
-    from analysis_fixtures import make_fixture_sweep, write_run
+    from analysis_fixtures import make_fixture_sweep, write_run, write_variant_runs
 except ImportError:  # tests/ as a package
-    from tests.analysis_fixtures import make_fixture_sweep, write_run
+    from tests.analysis_fixtures import make_fixture_sweep, write_run, write_variant_runs
 
 
 @pytest.fixture(scope="module")
@@ -51,23 +51,17 @@ def test_run_name_and_size_labels():
 
 
 def test_a_circuit_executed_with_noise_or_shots_is_a_configuration_of_its_own(tmp_path):
-    import yaml
-
     from qdrl_torchrl.analysis import step_statistics
 
-    variants = {"L24": {}, "L24-p0.001": {"noise": 0.001}, "L24-N1000-shift": {"shots": 1000, "gradient": "parameter_shift"}}
-    for size, arch in variants.items():
-        for seed in (0, 1):
-            d = write_run(tmp_path, "3x3", "pqc3", size, seed, [-2, 11], layers=24, params=444, eval_every=1000,
-                          max_iterations=4000, threshold=10.5)
-            cfg = yaml.safe_load((d / "config.yaml").read_text())
-            cfg["arch"].update(arch)
-            (d / "config.yaml").write_text(yaml.safe_dump(cfg))
+    write_variant_runs(tmp_path)
     runs = load_sweep(tmp_path).runs
-    stats = step_statistics(runs)
-    assert sorted(stats["size_label"]) == ["L=24", "L=24 N1000 shift", "L=24 p0.001"]
+    stats = step_statistics(runs).set_index("size_label")
+    assert sorted(stats.index) == ["L=24", "L=24 N1000 shift", "L=24 p0.001"]
     assert list(stats["n_runs"]) == [2, 2, 2]
+    assert stats.loc["L=24", "mean"] == 1000 and stats.loc["L=24 p0.001", "mean"] == 2000
+    assert stats.loc["L=24 N1000 shift", "n_solved"] == 0
     assert sorted(runs["noise"].dropna()) == [0.001, 0.001]
+    assert sorted(runs["shots"].dropna()) == [1000, 1000]
 
 
 def test_find_run_dirs_ignores_hidden_and_nested(sweep):

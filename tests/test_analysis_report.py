@@ -23,9 +23,9 @@ from qdrl_torchrl.analysis.__main__ import main  # noqa: E402
 from qdrl_torchrl.analysis.report import EmptySweepError, build_report  # noqa: E402
 
 try:
-    from analysis_fixtures import make_fixture_sweep, write_run
+    from analysis_fixtures import make_fixture_sweep, write_run, write_variant_runs
 except ImportError:
-    from tests.analysis_fixtures import make_fixture_sweep, write_run
+    from tests.analysis_fixtures import make_fixture_sweep, write_run, write_variant_runs
 
 
 @pytest.fixture(scope="module")
@@ -150,3 +150,19 @@ def test_dyn_res_goals_band_stays_within_the_episodes_of_an_evaluation(tmp_path)
     assert ys and min(y.min() for y in ys) == 0.0 and max(y.max() for y in ys) == 10.0
     unclipped = plot_dynamic(evals)
     assert max(p.vertices[:, 1].max() for c in unclipped.axes[1].collections for p in c.get_paths()) > 10
+
+
+def test_the_report_draws_a_circuit_run_several_ways_in_one_panel(tmp_path, sweep, report):
+    write_variant_runs(tmp_path / "runs")
+    rep = build_report(tmp_path / "runs", tmp_path / "report")
+    assert (tmp_path / "report" / "figures" / "variants.png").is_file()
+    assert "![variants](figures/variants.png)" in (tmp_path / "report" / "report.md").read_text()
+    from qdrl_torchrl.analysis.figures import plot_variants
+
+    fig = plot_variants(rep.data.evals, rep.data.runs)
+    [ax] = fig.axes
+    assert [t.get_text() for t in ax.get_legend().get_texts()] == [
+        "L=24 (n=2)", "L=24 N1000 shift (n=2)", "L=24 p0.001 (n=2)"]
+    # exact runs only: no figure
+    assert plot_variants(load_sweep(sweep).evals, load_sweep(sweep).runs) is None
+    assert (report.out / "figures").is_dir() and not (report.out / "figures" / "variants.png").exists()

@@ -6,6 +6,9 @@
   configuration (lowest mean steps) of each architecture, one panel per static world.
 * :func:`plot_dynamic` -- Figure dyn_res: eval reward (left) and goals reached (right) over
   training in the dynamic world, mean and 95 % band over seeds (the goals band is clipped to 0..episodes).
+* :func:`plot_variants` -- Figure variants (beyond the paper): a circuit executed more than one
+  way (exact values, finite shots, parameter shift, gate noise), the mean eval reward and band
+  of each way, one panel per world and circuit.
 
 As in the paper, negative rewards are drawn scaled by ``negative_scale`` (default 0.1) for
 readability; pass 1.0 for raw values. Runs that stopped early are carried forward (see
@@ -25,7 +28,7 @@ import pandas as pd
 from .loading import ARCH_LABELS, ARCH_ORDER, STATIC_ENVS
 from .statistics import best_configurations, curve_band, order_configs
 
-__all__ = ["plot_box", "plot_best", "plot_dynamic", "save_figure", "scale_negative", "ARCH_COLORS"]
+__all__ = ["plot_box", "plot_best", "plot_dynamic", "plot_variants", "save_figure", "scale_negative", "ARCH_COLORS"]
 
 #: One colour of matplotlib's default cycle per architecture, in the architectures' order.
 ARCH_COLORS = {arch: f"C{i}" for i, arch in enumerate(ARCH_ORDER)}
@@ -162,5 +165,44 @@ def plot_dynamic(evals: pd.DataFrame, env: str = "dynamic", negative_scale: floa
         ax.grid(alpha=0.3)
         if len(ev):
             ax.legend(fontsize=7, loc="upper left")
+    fig.tight_layout()
+    return fig
+
+
+def execution_variants(runs: pd.DataFrame) -> list[tuple[str, str, str, list[str]]]:
+    """The circuits run more than one way: ``(env, arch, size, [size_label, ...])`` with the
+    exact way first (``size_label`` is ``size`` plus ``models.factory.execution_variant``'s
+    tokens: ``"L=24"``, ``"L=24 N1000 shift"``, ``"L=24 p0.001"``)."""
+    out = []
+    base = runs["size_label"].astype(str).str.split(" ").str[0]
+    for (env, arch, size), g in runs.assign(base=base).groupby(["env", "arch", "base"], sort=False):
+        labels = sorted(dict.fromkeys(g["size_label"]), key=lambda s: (s != size, s))
+        if len(labels) > 1:
+            out.append((env, arch, size, labels))
+    return out
+
+
+def plot_variants(evals: pd.DataFrame, runs: pd.DataFrame, negative_scale: float = 0.1, confidence: float = 0.95,
+                  thresholds: dict[str, float] | None = None) -> plt.Figure | None:
+    """Figure variants: for every circuit run more than one way (:func:`execution_variants`), the
+    mean eval reward and 95 % band of each way; None when there is none."""
+    groups = execution_variants(runs)
+    if not groups:
+        return None
+    fig, axes = plt.subplots(1, len(groups), squeeze=False, figsize=(5 * len(groups), 3.6))
+    for ax, (env, arch, size, labels) in zip(axes[0], groups):
+        sel = [evals[(evals["env"] == env) & (evals["arch"] == arch) & (evals["size_label"] == label)]
+               for label in labels]
+        grid = sorted(set().union(*[set(e["step"]) for e in sel]))
+        for i, (label, ev) in enumerate(zip(labels, sel)):
+            _band(ax, curve_band(ev, "reward_mean", confidence, grid=grid), f"{label} (n={ev['run_id'].nunique()})",
+                  f"C{i}", negative_scale)
+        if thresholds and thresholds.get(env) is not None and not pd.isna(thresholds[env]):
+            ax.axhline(thresholds[env], color="k", ls="--", lw=0.8, label="threshold")
+        ax.set_title(f"{env}, {ARCH_LABELS.get(arch, arch)} {size}")
+        ax.set_xlabel("training steps")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7, loc="lower right")
+    axes[0, 0].set_ylabel("mean eval reward" + (f" (negatives x{negative_scale:g})" if negative_scale != 1 else ""))
     fig.tight_layout()
     return fig

@@ -120,6 +120,11 @@ def build_report(sweep_root: str | Path | Sequence[str | Path], out: str | Path,
             files += figures.save_figure(fig, fig_dir, name)
             plt.close(fig)
             made.append(name)
+    variants = figures.plot_variants(data.evals, data.runs, thresholds=_thresholds(data.runs))
+    if variants is not None:  # a circuit run with exact values and with shots or noise
+        files += figures.save_figure(variants, fig_dir, "variants")
+        plt.close(variants)
+        made.append("variants")
     if len(data.evals) and (data.evals["env"] == "dynamic").any():
         episodes = data.runs.loc[data.runs["env"] == "dynamic", "eval_episodes"].max()
         fig = figures.plot_dynamic(data.evals, episodes=None if pd.isna(episodes) else float(episodes))
