@@ -90,14 +90,11 @@ def test_two_job_local_multirun_end_to_end(tmp_path):
                        *SWEEP_BUDGET, cwd=tmp_path, timeout=900)
     assert again.returncode == 0
     assert again.stdout.count("complete already, skipped") == 4, again.stdout
-    # the analysis reads the real sweep: report CLI and notebook
+    # the analysis reads the real sweep (the notebooks run on hand-made sweeps in
+    # test_analysis_notebooks.py, on the same loader)
     report = run_module("qdrl_torchrl.analysis", "report", str(out), "--out", str(tmp_path / "report"),
                         cwd=tmp_path, timeout=300)
     assert report.returncode == 0, report.stderr
     assert "4 runs loaded" in report.stdout
     res3 = (tmp_path / "report" / "tables" / "res3.md").read_text()
     assert "(16;16)" in res3 and "L=12" in res3 and "0/2" in res3
-    from test_analysis_notebooks import run_notebook
-
-    notebook = "\n".join(run_notebook("static_worlds", out))
-    assert "4 runs loaded" in notebook and "**Table res3.**" in notebook
