@@ -96,7 +96,7 @@ def test_the_3x3_table_is_what_its_logs_give():
 def test_the_executions_table_is_what_the_kept_pqc_runs_give():
     from qdrl_torchrl.analysis import execution_statistics, executions_table
 
-    roots = [RESULTS / name for name in ("repro_3x3", "released_wiring", "scaling_3x3", "scaling_4x4")]
+    roots = [RESULTS / name for name in ("repro_3x3", "released_wiring", "scaling_3x3", "scaling_4x4", "scaling_5x5")]
     table = executions_table(execution_statistics(load_sweep(roots).runs))
     text = section("Finite shots and gate noise")
     assert table.cells, "no PQC runs in the kept logs"
