@@ -85,8 +85,8 @@ def test_two_job_local_multirun_end_to_end(tmp_path):
     command = json.loads((out / "3x3-pqc1-L12-seed1" / "meta.json").read_text())["command"]
     assert command.split()[1:3] == ["-m", "qdrl_torchrl.train"], command
     assert {"+sweep=smoke", "+model=pqc1-L12", "seed=1", *SWEEP_BUDGET} <= set(command.split()), command
-    # rerunning the sweep skips every complete run
-    again = run_module("qdrl_torchrl.train", "-m", "+sweep=smoke", f"out_dir={out}", "hydra.launcher.n_jobs=2",
+    # rerunning the sweep skips every complete run (one job at a time: no workers to start)
+    again = run_module("qdrl_torchrl.train", "-m", "+sweep=smoke", f"out_dir={out}", "hydra.launcher.n_jobs=1",
                        *SWEEP_BUDGET, cwd=tmp_path, timeout=900)
     assert again.returncode == 0
     assert again.stdout.count("complete already, skipped") == 4, again.stdout

@@ -72,7 +72,7 @@ def straight(shared_dir):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("sig,status", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
+@pytest.mark.parametrize("sig,status", [(signal.SIGINT, 130)])  # SIGTERM: the PQC test below
 def test_a_signal_stops_with_a_checkpoint_and_the_resumed_run_is_bit_identical(straight, tmp_path, sig, status):
     out = tmp_path / "runs"
     cmd = train_cmd(out, "seed=11")
@@ -110,13 +110,19 @@ def test_a_stopped_pqc_run_goes_on_from_its_checkpoints_circuit_counts(tmp_path)
     run_dir = tmp_path / "stopped" / "3x3-pqc1-L3-seed5"
     proc = start(cmds["stopped"], tmp_path)
     wait_for("scalars/circuit/executions_learn.csv", run_dir, proc)
-    proc.send_signal(signal.SIGTERM)
-    proc.communicate(timeout=300)
+    proc.send_signal(signal.SIGTERM)  # what SLURM sends at a time limit
+    _, err = proc.communicate(timeout=300)
     assert proc.returncode == 143 and not (run_dir / "summary.json").exists()
-    assert load_checkpoint(run_dir / "checkpoint.pt")["loop"]["circuit"]["executions_learn"] > 0
+    checkpoint = load_checkpoint(run_dir / "checkpoint.pt")["loop"]
+    assert checkpoint["circuit"]["executions_learn"] > 0
+    iteration, cmd = checkpoint["iteration"], " ".join(cmds["stopped"])
+    last = [ln for ln in err.splitlines() if ln.strip()][-1]
+    assert last == f"stopped by SIGTERM: checkpoint at iteration {iteration} in {run_dir}; resume with: {cmd}"
     subprocess.run(cmds["stopped"], check=True, capture_output=True, cwd=tmp_path)
     straight = tmp_path / "straight" / "3x3-pqc1-L3-seed5"
     assert_same_run(straight, run_dir)  # every CSV, scalars/circuit/* among them
+    [resume] = json.loads((run_dir / "meta.json").read_text())["resumes"]
+    assert resume["iteration"] == iteration and resume["command"] == cmd
     counts = [json.loads((d / "summary.json").read_text())["circuit"] for d in (straight, run_dir)]
     assert counts[0] == counts[1] and counts[0]["executions_act"] == 200 + 1  # each step, and the probe
 
