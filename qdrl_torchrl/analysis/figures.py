@@ -28,7 +28,8 @@ import pandas as pd
 from .loading import ARCH_LABELS, ARCH_ORDER, STATIC_ENVS
 from .statistics import best_configurations, curve_band, order_configs
 
-__all__ = ["plot_box", "plot_best", "plot_dynamic", "plot_variants", "save_figure", "scale_negative", "ARCH_COLORS"]
+__all__ = ["plot_box", "plot_best", "plot_dynamic", "plot_variants", "execution_variants", "save_figure", "scale_negative",
+           "ARCH_COLORS"]
 
 #: One colour of matplotlib's default cycle per architecture, in the architectures' order.
 ARCH_COLORS = {arch: f"C{i}" for i, arch in enumerate(ARCH_ORDER)}
