@@ -58,7 +58,7 @@ import torch
 from qdrl_torchrl.models.circuits import CircuitSpec
 from qdrl_torchrl.models.pqc import ReuploadingPQC
 from qdrl_torchrl.models.shots import ReadoutSampler, check_shots, encoding_angles
-from qdrl_torchrl.models.stacked import PARAMETER_NAMES, StackedReuploadingPQC
+from qdrl_torchrl.models.stacked import StackedReuploadingPQC
 from qdrl_torchrl.models.statevector import block_quaternions_per_qubit, layer_angles, layer_axes, layer_groups
 
 __all__ = ["NOISE_MAX_QUBITS", "NoisyPQC", "PauliPlan", "StackedNoisyPQC", "check_noise", "noisy_pauli_vector",
@@ -322,23 +322,11 @@ class StackedNoisyPQC(StackedReuploadingPQC):
                 if getattr(m, attr) != getattr(first, attr):
                     raise ValueError(f"modules[{i}].{attr}: expected that of modules[0] "
                                      f"({getattr(first, attr)!r}); got {getattr(m, attr)!r}")
-        out = cls(first.spec, len(modules), noise=first.noise)
-        out.to(dtype=first.theta.dtype, device=first.theta.device)
-        with torch.no_grad():
-            for name in PARAMETER_NAMES:
-                getattr(out, name).copy_(torch.stack([getattr(m, name).detach() for m in modules]))
-        return out
+        return cls(first.spec, len(modules), noise=first.noise)._copy_from(modules)
 
-    def member(self, k: int) -> NoisyPQC:
-        """Member ``k`` as a single :class:`NoisyPQC` holding a copy of its parameters."""
-        if isinstance(k, bool) or not isinstance(k, int) or not -self.n_members <= k < self.n_members:
-            raise ValueError(f"k: expected an int in [0, {self.n_members}); got {k!r}")
-        single = NoisyPQC(self.spec, noise=self.noise)
-        single.to(dtype=self.theta.dtype, device=self.theta.device)
-        with torch.no_grad():
-            for name in PARAMETER_NAMES:
-                getattr(single, name).copy_(getattr(self, name)[k])
-        return single
+    def _single(self) -> NoisyPQC:
+        """A fresh single :class:`NoisyPQC` of the members' spec and noise (:meth:`member`)."""
+        return NoisyPQC(self.spec, noise=self.noise)
 
     def extra_repr(self) -> str:
         s = self.spec

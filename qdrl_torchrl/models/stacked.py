@@ -150,20 +150,28 @@ class StackedReuploadingPQC(SpecCircuit):
                         f"modules[{i}].{attr}: expected that of modules[0] ({getattr(first, attr)!r}); "
                         f"got {getattr(m, attr)!r}"
                     )
-        out = cls(first.spec, len(modules), backend=first.backend, method=first.method)
-        out.to(dtype=first.theta.dtype, device=first.theta.device)
+        return cls(first.spec, len(modules), backend=first.backend, method=first.method)._copy_from(modules)
+
+    def _copy_from(self, modules: Sequence[ReuploadingPQC]) -> StackedReuploadingPQC:
+        """``self`` holding copies of the (checked) ``modules``' parameters, in their dtype and
+        device."""
+        self.to(dtype=modules[0].theta.dtype, device=modules[0].theta.device)
         with torch.no_grad():
             for name in PARAMETER_NAMES:
-                getattr(out, name).copy_(torch.stack([getattr(m, name).detach() for m in modules]))
-        return out
+                getattr(self, name).copy_(torch.stack([getattr(m, name).detach() for m in modules]))
+        return self
+
+    def _single(self) -> ReuploadingPQC:
+        """A fresh single module of the members' kind (same spec, backend and method)."""
+        return ReuploadingPQC(self.spec, backend=self.backend, method=self.method)
 
     def member(self, k: int) -> ReuploadingPQC:
-        """Member ``k`` as a single :class:`ReuploadingPQC` (same spec, backend and method) holding
-        a copy of its parameters, in their dtype and device: its ``state_dict()`` is a single
-        run's."""
+        """Member ``k`` as a single module of the members' kind (:class:`ReuploadingPQC`, same
+        spec, backend and method) holding a copy of its parameters, in their dtype and device:
+        its ``state_dict()`` is a single run's."""
         if isinstance(k, bool) or not isinstance(k, int) or not -self.n_members <= k < self.n_members:
             raise ValueError(f"k: expected an int in [0, {self.n_members}); got {k!r}")
-        single = ReuploadingPQC(self.spec, backend=self.backend, method=self.method)
+        single = self._single()
         single.to(dtype=self.theta.dtype, device=self.theta.device)
         with torch.no_grad():
             for name in PARAMETER_NAMES:
