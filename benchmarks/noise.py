@@ -60,46 +60,24 @@ class PennyLaneNoisy(torch.nn.Module):
         super().__init__()
         import pennylane as qml
 
+        from qdrl_torchrl.models.pennylane_backend import _measurements, circuit_ops
+
         self.spec, self.p = net.spec, net.noise
         self.theta = torch.nn.Parameter(net.theta.detach().clone())
         self.input_scale = torch.nn.Parameter(net.input_scale.detach().clone())
         self.output_scale = torch.nn.Parameter(net.output_scale.detach().clone())
         spec, p = self.spec, self.p
-        gates = {"x": qml.RX, "y": qml.RY, "z": qml.RZ, "cz": qml.CZ, "cnot": qml.CNOT, "swap": qml.SWAP}
 
         @qml.qnode(qml.device("default.mixed", wires=spec.n_qubits), interface="torch", diff_method="backprop")
-        def circuit(theta, phi):
-            for kind, i in spec.blocks():
-                if kind == "var":
-                    for q in range(spec.n_qubits):
-                        for k, a in enumerate(spec.variational_axes):
-                            gates[a](theta[i, q, k], wires=q)
-                            qml.DepolarizingChannel(p, wires=q)
-                elif kind == "enc":
-                    for q, axes in enumerate(spec.encoding_axes):
-                        for k, a in enumerate(axes):
-                            gates[a](phi[:, i, q, k], wires=q)
-                            qml.DepolarizingChannel(p, wires=q)
-                else:
-                    for g, a, b in spec.entangler:
-                        gates[g](wires=[a, b])
-                        qml.DepolarizingChannel(p, wires=a)
-                        qml.DepolarizingChannel(p, wires=b)
-            out = []
-            for qubits in spec.readout:
-                obs = qml.PauliZ(qubits[0])
-                for q in qubits[1:]:
-                    obs = obs @ qml.PauliZ(q)
-                out.append(qml.expval(obs))
-            return out
+        def circuit(theta, input_scale, x):
+            circuit_ops(qml, spec, theta, input_scale, x, noise=p)
+            return _measurements(qml, spec)
 
         self.circuit = circuit
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        table = torch.tensor(self.spec.feature_table)
-        v = self.input_scale * x[:, table]
-        phi = torch.atan(v) if self.spec.activation == "atan" else v
-        return torch.stack(list(self.circuit(self.theta, phi)), -1).to(x.dtype) * self.output_scale
+        values = self.circuit(self.theta, self.input_scale, x)
+        return torch.stack(list(values), -1).to(x.dtype) * self.output_scale
 
 
 def timed(net, target, obs_shape, repeats: int) -> float:

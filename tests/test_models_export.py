@@ -98,3 +98,35 @@ def test_draw_shows_the_spec_gates():
     assert "RZ[s0]" in lines[1] and "╰x" in lines[1]
     assert "╰●" in lines[2]
     assert lines[0].endswith("┤ ╭<Z@Z>") and lines[2].endswith("┤ ╰<Z@Z>") and lines[1].endswith("┤")
+
+
+def test_export_of_a_noisy_circuit_keeps_its_noise():
+    # the export queues the channels itself; the reference is the Pauli-basis simulator, which
+    # tests/test_models_noise.py checks against a hand-written default.mixed circuit
+    _require_pennylane()
+    from qdrl_torchrl.models import get_circuit
+    from qdrl_torchrl.models.noise import NoisyPQC
+
+    torch.manual_seed(2)
+    net = NoisyPQC(get_circuit("pqc3", n_layers=2, n_features=3, n_actions=3), noise=0.05).double()
+    with torch.no_grad():
+        net.input_scale.uniform_(-2, 2)
+    qnode = to_pennylane_qnode(net)
+    assert qnode.device.name == "default.mixed"
+    x = torch.randn(3, 3).double()
+    noisy = net(x).detach().numpy()
+    assert np.allclose(qnode.q_values(x.numpy()), noisy, atol=1e-10)
+    clean = ReuploadingPQC(net.spec).double()
+    clean.load_state_dict(net.state_dict())
+    assert not np.allclose(noisy, clean(x).detach().numpy(), atol=1e-3)  # the noise is visible
+
+
+def test_export_refuses_a_stack_and_a_classical_network():
+    from qdrl_torchrl.models import StackedReuploadingPQC, get_circuit
+
+    stack = StackedReuploadingPQC(get_circuit("pqc1", n_layers=2, n_features=3, n_actions=3), 4)
+    with pytest.raises(ValueError, match=r"got a stack of 4 lockstep members \(export one with module.member\(k\)\)"):
+        to_pennylane_qnode(stack)
+    module, _ = make_qnet("nn", 3, 3, units=[8, 8])
+    with pytest.raises(ValueError, match="module: expected a ReuploadingPQC or a module wrapping one; got"):
+        to_pennylane_qnode(module)

@@ -39,27 +39,37 @@ def require_pennylane():
 _GATES = {"x": "RX", "y": "RY", "z": "RZ", "cz": "CZ", "cnot": "CNOT", "swap": "SWAP"}
 
 
-def circuit_ops(qml, spec, theta, input_scale, x):
+def circuit_ops(qml, spec, theta, input_scale, x, noise=None):
     """Queue the gates of ``spec`` (a :class:`~qdrl_torchrl.models.circuits.CircuitSpec`) on wires
     ``0..Q-1``.
 
     ``theta`` and ``input_scale`` have the spec's shapes; ``x`` is one observation ``(F,)`` or a
     batch ``(B, F)`` (PennyLane parameter broadcasting).  Works for numpy and torch inputs.
+    ``noise``: ``None`` (noise-free) or the probability ``p`` of the gate-noise model of
+    :mod:`~qdrl_torchrl.models.noise`: a ``qml.DepolarizingChannel(p)`` after every gate on each
+    qubit it touched (needs a mixed-state device such as ``default.mixed``).
     """
     act = qml.math.arctan if spec.activation == "atan" else (lambda v: v)
+
+    def gate(name, *params, wires):
+        getattr(qml, _GATES[name])(*params, wires=wires)
+        if noise is not None:
+            for q in wires:
+                qml.DepolarizingChannel(noise, wires=q)
+
     for kind, i in spec.blocks():
         if kind == "var":
             for q in range(spec.n_qubits):
                 for k, a in enumerate(spec.variational_axes):
-                    getattr(qml, _GATES[a])(theta[i, q, k], wires=q)
+                    gate(a, theta[i, q, k], wires=[q])
         elif kind == "enc":
             for q, axes in enumerate(spec.encoding_axes):
                 for k, a in enumerate(axes):
                     f = spec.feature_table[i][q][k]
-                    getattr(qml, _GATES[a])(act(input_scale[i, q, k] * x[..., f]), wires=q)
+                    gate(a, act(input_scale[i, q, k] * x[..., f]), wires=[q])
         else:
-            for gate, a, b in spec.entangler:
-                getattr(qml, _GATES[gate])(wires=[a, b])
+            for name, a, b in spec.entangler:
+                gate(name, wires=[a, b])
 
 
 def _measurements(qml, spec):
@@ -100,9 +110,11 @@ def to_pennylane_qnode(
     """Export a ``ReuploadingPQC`` with its current parameters as a PennyLane QNode.
 
     Args:
-        module: a ``ReuploadingPQC`` (or a ``QuantumValueModule`` wrapping one).
+        module: a ``ReuploadingPQC`` (or a ``QuantumValueModule`` wrapping one); a ``NoisyPQC``
+            exports with its gate noise (a ``qml.DepolarizingChannel`` after every gate); one
+            member of a lockstep stack exports as ``stack.member(k)``.
         device: a PennyLane device (``qml.device(...)``, any simulator or hardware plugin);
-            default ``default.qubit`` on ``Q`` wires.
+            default ``default.qubit`` on ``Q`` wires (``default.mixed`` for a noisy circuit).
         shots: finite shots (``qml.set_shots``); default analytic (or the device's own shots).
         interface, qnode_kwargs: passed to ``qml.QNode``.
 
@@ -121,15 +133,23 @@ def to_pennylane_qnode(
 
     pqc = getattr(module, "module", module)
     pqc = getattr(pqc, "net", pqc)
+    if not hasattr(pqc, "spec"):
+        raise ValueError(f"module: expected a ReuploadingPQC or a module wrapping one; got {type(module).__name__}")
+    if getattr(pqc, "n_members", None) is not None:
+        raise ValueError(
+            f"module: expected one circuit; got a stack of {pqc.n_members} lockstep members "
+            f"(export one with module.member(k))"
+        )
+    noise = getattr(pqc, "noise", None)
     theta = pqc.theta.detach().cpu().double().numpy().copy()
     lam = pqc.input_scale.detach().cpu().double().numpy().copy()
     w = pqc.output_scale.detach().cpu().double().numpy().copy()
     spec = pqc.spec
     if device is None:
-        device = qml.device("default.qubit", wires=spec.n_qubits)
+        device = qml.device("default.qubit" if noise is None else "default.mixed", wires=spec.n_qubits)
 
     def circuit(observation):
-        circuit_ops(qml, spec, theta, lam, observation)
+        circuit_ops(qml, spec, theta, lam, observation, noise=noise)
         return _measurements(qml, spec)
 
     qnode = qml.QNode(circuit, device, interface=interface, **qnode_kwargs)
