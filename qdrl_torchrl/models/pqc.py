@@ -32,6 +32,24 @@ def is_transformed(t: torch.Tensor) -> bool:
     return torch._C._functorch.is_functorch_wrapped_tensor(t)
 
 
+def resolve_method(spec: CircuitSpec, backend: str, method: str) -> str:
+    """The simulation method of ``spec`` (``"auto"`` resolved by its size), after checking
+    ``backend`` and ``method`` (and that PennyLane is installed for ``backend="pennylane"``)."""
+    if backend not in BACKENDS:
+        raise ValueError(f"backend: expected one of {BACKENDS}; got {backend!r}")
+    if method not in METHODS:
+        raise ValueError(f"method: expected one of {METHODS}; got {method!r}")
+    if method == "auto":
+        method = "dense" if spec.n_qubits <= AUTO_DENSE_MAX_QUBITS else "grouped"
+    if method == "dense" and spec.n_qubits > sim.DENSE_MAX_QUBITS:
+        raise ValueError(f"method: expected 'grouped' for more than {sim.DENSE_MAX_QUBITS} qubits; got 'dense'")
+    if backend == "pennylane":
+        from qdrl_torchrl.models.pennylane_backend import require_pennylane
+
+        require_pennylane()
+    return method
+
+
 def spec_from_arguments(
     n_qubits: int, n_layers: int, circuit: str = "pqc1", n_features: int | None = None,
     n_actions: int = 3, readout: str = "single",
@@ -161,20 +179,7 @@ class ReuploadingPQC(SpecCircuit):
             if n_layers is None:
                 raise ValueError("n_layers: expected an int >= 1 (or pass a CircuitSpec); got None")
             spec = spec_from_arguments(spec, n_layers, encoding, n_features, n_actions, readout)
-        if backend not in BACKENDS:
-            raise ValueError(f"backend: expected one of {BACKENDS}; got {backend!r}")
-        if method not in METHODS:
-            raise ValueError(f"method: expected one of {METHODS}; got {method!r}")
-        if method == "auto":
-            method = "dense" if spec.n_qubits <= AUTO_DENSE_MAX_QUBITS else "grouped"
-        if method == "dense" and spec.n_qubits > sim.DENSE_MAX_QUBITS:
-            raise ValueError(
-                f"method: expected 'grouped' for more than {sim.DENSE_MAX_QUBITS} qubits; got 'dense'"
-            )
-        if backend == "pennylane":
-            from qdrl_torchrl.models.pennylane_backend import require_pennylane
-
-            require_pennylane()
+        method = resolve_method(spec, backend, method)
         self.spec, self.backend, self.method = spec, backend, method
 
         shapes = self.shape(spec)

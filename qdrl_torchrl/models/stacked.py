@@ -12,7 +12,7 @@ from torch import nn
 
 from qdrl_torchrl.models import simulator as sim
 from qdrl_torchrl.models.circuits import CircuitSpec
-from qdrl_torchrl.models.pqc import AUTO_DENSE_MAX_QUBITS, BACKENDS, METHODS, ReuploadingPQC, SpecCircuit, is_transformed
+from qdrl_torchrl.models.pqc import ReuploadingPQC, SpecCircuit, is_transformed, resolve_method
 from qdrl_torchrl.models.simulator.common import entangler_permutation, readout_matrix
 
 __all__ = ["StackedReuploadingPQC"]
@@ -82,20 +82,7 @@ class StackedReuploadingPQC(SpecCircuit):
             raise ValueError(f"spec: expected a CircuitSpec; got {type(spec).__name__}")
         if isinstance(n_members, bool) or not isinstance(n_members, int) or n_members < 1:
             raise ValueError(f"n_members: expected an int >= 1; got {n_members!r}")
-        if backend not in BACKENDS:
-            raise ValueError(f"backend: expected one of {BACKENDS}; got {backend!r}")
-        if method not in METHODS:
-            raise ValueError(f"method: expected one of {METHODS}; got {method!r}")
-        if method == "auto":
-            method = "dense" if spec.n_qubits <= AUTO_DENSE_MAX_QUBITS else "grouped"
-        if method == "dense" and spec.n_qubits > sim.DENSE_MAX_QUBITS:
-            raise ValueError(
-                f"method: expected 'grouped' for more than {sim.DENSE_MAX_QUBITS} qubits; got 'dense'"
-            )
-        if backend == "pennylane":
-            from qdrl_torchrl.models.pennylane_backend import require_pennylane
-
-            require_pennylane()
+        method = resolve_method(spec, backend, method)
         self.spec, self.backend, self.method, self.n_members = spec, backend, method, n_members
         shapes = spec.shapes()
         self.theta = nn.Parameter(torch.empty(n_members, *shapes["theta"]).uniform_(0.0, math.pi))
