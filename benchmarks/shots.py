@@ -9,7 +9,12 @@ One update on a batch of 64 transitions: the online network on ``s`` (with autog
 * ``parameter shift``: ``ShotPQC(shots=N, gradient="parameter_shift")``: every value and every
   shifted circuit of every trainable rotation estimated from N shots;
 * ``noise``: ``NoisyPQC(noise=--noise)`` (depolarizing after every gate, exact values, the density
-  matrix in the Pauli basis; up to 6 qubits, so not at 12).
+  matrix in the Pauli basis; up to 6 qubits, so not at 12);
+* ``parameter shift, per member of K``: the parameter-shift update on ``--members`` (K) batches of
+  64 in one call, divided by K: what a lockstep group of K agents would pay per member if their
+  shifted circuits were simulated as one batch (emulated with one parameter set: the simulation
+  is per input state, so the cost does not depend on whose parameters a state has).  3 qubits
+  only.
 
     python benchmarks/shots.py                       # the three cases of the table, 1 thread
     python benchmarks/shots.py --cases 3q-pqc3-L24 --repeats 11
@@ -95,13 +100,15 @@ def main(argv=None) -> None:
     p.add_argument("--repeats-12q", type=int, default=1, help="parameter-shift updates at 12 qubits")
     p.add_argument("--batch-12q", type=int, default=BATCH, help="batch of the 12-qubit parameter-shift update")
     p.add_argument("--noise", type=float, default=1e-3, help="depolarizing p of the noise column")
+    p.add_argument("--members", type=int, default=10, help="K of the per-member column")
     p.add_argument("--threads", type=int, default=1)
     args = p.parse_args(argv)
     torch.set_num_threads(args.threads)
     print(f"torch {torch.__version__}, {args.threads} thread(s), batch {BATCH}, shots {args.shots}")
     print("| case | exact, ms | shots + exact gradient, ms | parameter shift, ms | parameter shift / exact "
-          f"| executions per update (parameter shift) | shots per update | noise p={args.noise:g}, ms |")
-    print("|---|---|---|---|---|---|---|---|")
+          f"| executions per update (parameter shift) | shots per update | noise p={args.noise:g}, ms "
+          f"| parameter shift, per member of {args.members} in one batch, ms | single / per member |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
     for name in args.cases:
         circuit, q, layers = CASES[name]
         spec = get_circuit(circuit, n_qubits=q, n_layers=layers, n_features=q, n_actions=3)
@@ -111,12 +118,19 @@ def main(argv=None) -> None:
         batch = args.batch_12q if big else BATCH
         ps, counts = time_case("ps", spec, args.shots, batch, args.repeats_12q if big else args.repeats)
         noisy = "-" if big else f"{time_case('noise', spec, args.shots, BATCH, args.repeats, args.noise)[0]:,.1f}"
+        if big:
+            member, gain = "-", "-"
+        else:
+            k = args.members
+            t_k = time_case("ps", spec, args.shots, k * BATCH, max(1, args.repeats // 2))[0] / k
+            member, gain = f"{t_k:,.0f}", f"{ps / t_k:,.2f}x"
         scale = BATCH / batch
         note = f" (B={batch}, x {scale:g})" if scale != 1 else ""
         ps *= scale
         runs, n_shots = (int(counts["executions_total"] * scale), int(counts["shots_total"] * scale))
         print(f"| {q} qubits, {circuit.upper().replace('PQC', 'PQC-')} L={layers} | {exact:,.1f} | {shots:,.1f} | "
-              f"{ps:,.0f}{note} | {ps / exact:,.0f}x | {runs:,} | {n_shots:,} | {noisy} |", flush=True)
+              f"{ps:,.0f}{note} | {ps / exact:,.0f}x | {runs:,} | {n_shots:,} | {noisy} | {member} | {gain} |",
+              flush=True)
 
 
 if __name__ == "__main__":
