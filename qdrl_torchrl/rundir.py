@@ -167,17 +167,45 @@ def read_json_object(path: Path, fix: str) -> dict:
     return obj
 
 
-def read_config(path: Path):
-    """A run's ``config.yaml`` as an OmegaConf ``DictConfig``, or one ``RunFileError`` line."""
-    import yaml
-    from omegaconf import DictConfig, OmegaConf
+_YAML_LOADER = None
 
-    path = Path(path)
+
+def _yaml_loader():
+    """OmegaConf's YAML loader (its implicit float and no-timestamp resolvers, its refusal of a
+    repeated key) on libyaml's C parser where PyYAML has it: the analysis reads hundreds of
+    config.yaml files, and the pure-Python parser was most of its time."""
+    global _YAML_LOADER
+    if _YAML_LOADER is None:
+        import yaml
+        from omegaconf._utils import get_yaml_loader
+
+        omegaconf_loader = get_yaml_loader()
+        if getattr(yaml, "__with_libyaml__", False):
+            from yaml.cyaml import CParser
+
+            class _Loader(CParser, omegaconf_loader):
+                def __init__(self, stream):
+                    CParser.__init__(self, stream)
+                    yaml.constructor.SafeConstructor.__init__(self)
+                    yaml.resolver.Resolver.__init__(self)
+
+            _YAML_LOADER = _Loader
+        else:
+            _YAML_LOADER = omegaconf_loader
+    return _YAML_LOADER
+
+
+def _parse_config(path: Path) -> tuple[Any, str]:
+    """A run's ``config.yaml`` parsed as ``OmegaConf.load`` parses it (the object, and the text
+    it came from), or one ``RunFileError`` line."""
+    import yaml
+
     fix = "expected the config.yaml a run writes at its start (restore it, or delete the run directory)"
     try:
         if not _is_file(path):
             raise RunFileError(f"{path} does not exist; {fix}")
-        cfg = OmegaConf.load(path)
+        text = Path(path).read_text(encoding="utf-8")
+        return yaml.load(text, Loader=_yaml_loader()), text
     except RunFileError:
         raise
     except UnicodeDecodeError:
@@ -189,6 +217,14 @@ def read_config(path: Path):
         raise RunFileError(f"{path} is not valid YAML ({problem}{where}); {fix}") from None
     except OSError as exc:
         raise RunFileError(f"cannot read {path} ({exc.strerror}); {fix}") from None
+
+
+def _as_config(obj: Any, path: Path):
+    from omegaconf import DictConfig, OmegaConf
+
+    fix = "expected the config.yaml a run writes at its start (restore it, or delete the run directory)"
+    try:
+        cfg = OmegaConf.create() if obj is None else OmegaConf.create(obj)
     except Exception as exc:  # OmegaConf's own errors (interpolations, keys)
         first = (str(exc).strip().splitlines() or [type(exc).__name__])[0]
         raise RunFileError(f"{path} does not load as a config ({first}); {fix}") from None
@@ -197,11 +233,33 @@ def read_config(path: Path):
     return cfg
 
 
+def read_config(path: Path):
+    """A run's ``config.yaml`` as an OmegaConf ``DictConfig``, or one ``RunFileError`` line."""
+    path = Path(path)
+    return _as_config(_parse_config(path)[0], path)
+
+
+def _plain(obj: Any) -> bool:
+    """Whether ``obj`` is a tree of string-keyed mappings, lists and scalars: what OmegaConf's
+    ``to_container`` gives back unchanged (when no string holds an interpolation)."""
+    if isinstance(obj, dict):
+        return all(isinstance(k, str) and _plain(v) for k, v in obj.items())
+    if isinstance(obj, list):
+        return all(_plain(v) for v in obj)
+    return obj is None or isinstance(obj, (str, int, float))
+
+
 def _config_dict(path: Path) -> dict:
+    """A run's ``config.yaml`` as plain containers, interpolations resolved (what
+    ``OmegaConf.to_container(read_config(path), resolve=True)`` gives), or one ``RunFileError``."""
     from omegaconf import OmegaConf
 
+    path = Path(path)
+    obj, text = _parse_config(path)
+    if isinstance(obj, dict) and "${" not in text and _plain(obj):
+        return obj  # the files runs write: nothing for OmegaConf to create or resolve
     try:
-        return OmegaConf.to_container(read_config(path), resolve=True)
+        return OmegaConf.to_container(_as_config(obj, path), resolve=True)
     except RunFileError:
         raise
     except Exception as exc:  # an interpolation that does not resolve

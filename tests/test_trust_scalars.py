@@ -172,6 +172,41 @@ def test_a_corrupt_config_yaml_in_the_run_dir_is_one_line(finished, tmp_path):
     assert str(caught.value).startswith(f"{run_dir / 'config.yaml'} is not valid YAML")
 
 
+CONFIG_TEXTS = {
+    "kept run": None,  # a config.yaml from docs/results, as a run writes it
+    "yaml 1.1 edge cases": "lr: 1e-3\nmomentum: 5e-1\nbig: .inf\ndate: 2024-01-01\nflag: yes\n"
+                           "none: null\nlist: [1, 2.5, x]\nnested: {a: {b: 1_000}}\n",
+    "interpolation": "a: 2\nb: ${a}\nc: {d: '${b}'}\n",
+    "non-string key": "1: one\n2.5: two\n",
+    "empty": "",
+}
+
+
+@pytest.mark.parametrize("what", CONFIG_TEXTS)
+def test_the_config_reader_gives_what_omegaconf_gives(tmp_path, what):
+    """``_config_dict`` parses with libyaml and skips OmegaConf for plain files (the analysis
+    reads hundreds): the result must be OmegaConf's, value and type, for every kind of file."""
+    from omegaconf import OmegaConf
+
+    text = CONFIG_TEXTS[what]
+    if text is None:
+        [path, *_] = sorted((Path(__file__).parents[1] / "docs" / "results").rglob("config.yaml"))
+        text = path.read_text()
+    path = tmp_path / "config.yaml"
+    path.write_text(text)
+    expected = OmegaConf.to_container(OmegaConf.load(path), resolve=True)
+    got = rundir._config_dict(path)
+    assert repr(got) == repr(expected)
+
+
+def test_the_config_reader_refuses_a_repeated_key_as_omegaconf_does(tmp_path):
+    path = tmp_path / "config.yaml"
+    path.write_text("seed: 3\nseed: 4\n")
+    with pytest.raises(rundir.RunFileError) as caught:
+        rundir._config_dict(path)
+    assert str(caught.value).startswith(f"{path} is not valid YAML (found duplicate key seed at line 2)")
+
+
 def test_a_corrupt_config_yaml_in_a_sibling_run_dir_is_skipped_with_a_warning(tmp_path, capsys):
     sibling = tmp_path / "runs" / "3x3-nn-16x16-seed9"
     sibling.mkdir(parents=True)

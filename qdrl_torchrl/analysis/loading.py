@@ -371,8 +371,13 @@ def load_run_record(run_dir: str | Path, root: str | Path | None = None) -> tupl
     or (:class:`Inconsistent`) when its summary contradicts its CSVs, config or name
     (:func:`check_summary`).
     """
-    run_dir = Path(run_dir)
-    root = Path(root) if root is not None else run_dir.parent
+    row, evals, _ = _load_run(Path(run_dir), Path(root) if root is not None else Path(run_dir).parent)
+    return row, evals
+
+
+def _load_run(run_dir: Path, root: Path):
+    """:func:`load_run_record`'s row and evals, and the run's :class:`RunConfig` (None without a
+    config.yaml), which :func:`load_sweep` keys copies by without reading the file again."""
     record = RunDir(run_dir).load(_READ)
     summary, meta, cfg, scalars = record.summary, record.meta, record.config, record.scalars
     if summary is None and not any(n.startswith("eval/") or n == "time/wall_s" for n in scalars):
@@ -495,7 +500,7 @@ def load_run_record(run_dir: str | Path, root: str | Path | None = None) -> tupl
     }
     for col in reversed(["run_id", "env", "arch", "arch_label", "size_label", "params", "seed", "status"]):
         evals.insert(0, col, row[col])
-    return row, evals[EVAL_COLUMNS]
+    return row, evals[EVAL_COLUMNS], cfg
 
 
 def _circuit_counts(circuit: Any) -> dict:
@@ -537,19 +542,16 @@ def _evals_frame(scalars: dict[str, pd.Series], wall: pd.Series | None) -> pd.Da
 # ----------------------------------------------------------------------------- sweep
 
 
-def _copy_keys(run_dir: Path, row: dict) -> list[tuple]:
+def _copy_keys(run_dir: Path, row: dict, config) -> list[tuple]:
     """Keys under which two run directories hold one run: its seed and the same config (but the
     volatile keys), or its label (world, architecture, size, seed) and the same bytes in every
-    scalar CSV (a copy whose config.yaml was edited)."""
+    scalar CSV (a copy whose config.yaml was edited). ``config``: the run's :class:`RunConfig`
+    as loaded with it (None without a config.yaml)."""
     seed = row["seed"]
     rd = RunDir(run_dir)
     keys = []
-    try:
-        record = rd.load([])
-        if record.config is not None and record.config.raw:
-            keys.append(("config", record.config.identity(), seed))
-    except ValueError:
-        pass
+    if config is not None and config.raw:
+        keys.append(("config", config.identity(), seed))
     digest = hashlib.sha256()
     names = rd.scalar_names()
     for name in names:
@@ -593,7 +595,7 @@ def load_sweep(root: str | Path | Sequence[str | Path], include_incomplete: bool
         if several:
             rid = f"{r.as_posix()}/{rid}"
         try:
-            row, ev = load_run_record(d, r)
+            row, ev, cfg = _load_run(d, r)
             if several:
                 row["run_id"] = rid
                 ev["run_id"] = rid
@@ -604,10 +606,10 @@ def load_sweep(root: str | Path | Sequence[str | Path], include_incomplete: bool
             skipped.append({"run_id": rid, "run_dir": str(d), "status": "broken",
                             "reason": str(e).replace(f"{d}{os.sep}", "")})
             continue
-        loaded.append((d, rid, row, ev))
+        loaded.append((d, rid, row, ev, cfg))
     # complete runs first, so that a copy is never kept in place of the finished run
-    for d, rid, row, ev in sorted(loaded, key=lambda t: t[2]["status"] != "complete"):
-        keys = _copy_keys(d, row)
+    for d, rid, row, ev, cfg in sorted(loaded, key=lambda t: t[2]["status"] != "complete"):
+        keys = _copy_keys(d, row, cfg)
         original = next((seen[k] for k in keys if k in seen), None)
         if original is not None:
             skipped.append({"run_id": rid, "run_dir": str(d), "status": "duplicate",
