@@ -75,6 +75,24 @@ def test_export_runs_on_a_device_with_shots():
     assert np.allclose(qnode.q_values(x), exact, atol=0.05)
 
 
+def test_export_of_a_shot_circuit_estimates_with_its_shots():
+    # a ShotPQC's expectations are N-shot estimates: its QNode's must be too (multiples of 2/N),
+    # unless analytic values are asked for (shots=None)
+    _require_pennylane()
+    from qdrl_torchrl.models import get_circuit
+    from qdrl_torchrl.models.shots import ShotPQC
+
+    net = ShotPQC(get_circuit("pqc1", n_layers=2, n_features=3, n_actions=3), shots=50).double()
+    x = np.array([0.5, -1.0, 2.0])
+    sampled = np.stack([np.asarray(e) for e in to_pennylane_qnode(net, qml.device("default.qubit", wires=3, seed=3))(x)])
+    assert np.allclose(sampled * 25, np.round(sampled * 25), atol=1e-9)
+    exact = ReuploadingPQC(net.spec).double()
+    exact.load_state_dict(net.state_dict())
+    analytic = to_pennylane_qnode(net, shots=None).q_values(x)
+    assert np.allclose(analytic, exact(torch.tensor(x)).detach().numpy(), atol=1e-10)
+    assert not np.allclose(analytic * 25, np.round(analytic * 25), atol=1e-6)
+
+
 @pytest.mark.parametrize("circuit,readout,n_q,n_a", [("hea", "single", 3, 3), ("alltoall", "pairs", 4, 2)])
 def test_export_of_other_circuits_matches(circuit, readout, n_q, n_a):
     _require_pennylane()

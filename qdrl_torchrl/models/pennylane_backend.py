@@ -105,7 +105,7 @@ def pennylane_expectations(module, x: torch.Tensor) -> torch.Tensor:
 
 
 def to_pennylane_qnode(
-    module, device: Any = None, *, shots: Any = None, interface: str = "auto", **qnode_kwargs
+    module, device: Any = None, *, shots: Any = "module", interface: str = "auto", **qnode_kwargs
 ):
     """Export a ``ReuploadingPQC`` with its current parameters as a PennyLane QNode.
 
@@ -115,7 +115,10 @@ def to_pennylane_qnode(
             member of a lockstep stack exports as ``stack.member(k)``.
         device: a PennyLane device (``qml.device(...)``, any simulator or hardware plugin);
             default ``default.qubit`` on ``Q`` wires (``default.mixed`` for a noisy circuit).
-        shots: finite shots (``qml.set_shots``); default analytic (or the device's own shots).
+        shots: finite shots (``qml.set_shots``), or None for analytic expectation values;
+            default ``"module"``: the module's own (``N`` for a ``ShotPQC`` or ``NoisyPQC`` with
+            ``shots=N``, so the QNode estimates what the module estimates), else analytic (or the
+            device's own shots).
         interface, qnode_kwargs: passed to ``qml.QNode``.
 
     Returns:
@@ -141,6 +144,8 @@ def to_pennylane_qnode(
             f"(export one with module.member(k))"
         )
     noise = getattr(pqc, "noise", None)
+    if isinstance(shots, str) and shots == "module":
+        shots = getattr(pqc, "shots", None)
     theta = pqc.theta.detach().cpu().double().numpy().copy()
     lam = pqc.input_scale.detach().cpu().double().numpy().copy()
     w = pqc.output_scale.detach().cpu().double().numpy().copy()
