@@ -30,6 +30,7 @@ Everything that reads or writes these files goes through this module: training
 from __future__ import annotations
 
 import errno
+import functools
 import hashlib
 import io
 import json
@@ -167,32 +168,30 @@ def read_json_object(path: Path, fix: str) -> dict:
     return obj
 
 
-_YAML_LOADER = None
+#: What to do about a config.yaml that does not read (the end of each such RunFileError line).
+_CONFIG_FIX = "expected the config.yaml a run writes at its start (restore it, or delete the run directory)"
 
 
+@functools.lru_cache(maxsize=None)
 def _yaml_loader():
     """OmegaConf's YAML loader (its implicit float and no-timestamp resolvers, its refusal of a
     repeated key) on libyaml's C parser where PyYAML has it: the analysis reads hundreds of
     config.yaml files, and the pure-Python parser was most of its time."""
-    global _YAML_LOADER
-    if _YAML_LOADER is None:
-        import yaml
-        from omegaconf._utils import get_yaml_loader
+    import yaml
+    from omegaconf._utils import get_yaml_loader
 
-        omegaconf_loader = get_yaml_loader()
-        if getattr(yaml, "__with_libyaml__", False):
-            from yaml.cyaml import CParser
+    omegaconf_loader = get_yaml_loader()
+    if not getattr(yaml, "__with_libyaml__", False):
+        return omegaconf_loader
+    from yaml.cyaml import CParser
 
-            class _Loader(CParser, omegaconf_loader):
-                def __init__(self, stream):
-                    CParser.__init__(self, stream)
-                    yaml.constructor.SafeConstructor.__init__(self)
-                    yaml.resolver.Resolver.__init__(self)
+    class _Loader(CParser, omegaconf_loader):
+        def __init__(self, stream):
+            CParser.__init__(self, stream)
+            yaml.constructor.SafeConstructor.__init__(self)
+            yaml.resolver.Resolver.__init__(self)
 
-            _YAML_LOADER = _Loader
-        else:
-            _YAML_LOADER = omegaconf_loader
-    return _YAML_LOADER
+    return _Loader
 
 
 def _parse_config(path: Path) -> tuple[Any, str]:
@@ -200,36 +199,34 @@ def _parse_config(path: Path) -> tuple[Any, str]:
     it came from), or one ``RunFileError`` line."""
     import yaml
 
-    fix = "expected the config.yaml a run writes at its start (restore it, or delete the run directory)"
     try:
         if not _is_file(path):
-            raise RunFileError(f"{path} does not exist; {fix}")
+            raise RunFileError(f"{path} does not exist; {_CONFIG_FIX}")
         text = Path(path).read_text(encoding="utf-8")
         return yaml.load(text, Loader=_yaml_loader()), text
     except RunFileError:
         raise
     except UnicodeDecodeError:
-        raise RunFileError(f"{path} is not UTF-8 text; {fix}") from None
+        raise RunFileError(f"{path} is not UTF-8 text; {_CONFIG_FIX}") from None
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f" at line {mark.line + 1}" if mark is not None else ""
         problem = getattr(exc, "problem", None) or type(exc).__name__
-        raise RunFileError(f"{path} is not valid YAML ({problem}{where}); {fix}") from None
+        raise RunFileError(f"{path} is not valid YAML ({problem}{where}); {_CONFIG_FIX}") from None
     except OSError as exc:
-        raise RunFileError(f"cannot read {path} ({exc.strerror}); {fix}") from None
+        raise RunFileError(f"cannot read {path} ({exc.strerror}); {_CONFIG_FIX}") from None
 
 
 def _as_config(obj: Any, path: Path):
     from omegaconf import DictConfig, OmegaConf
 
-    fix = "expected the config.yaml a run writes at its start (restore it, or delete the run directory)"
     try:
         cfg = OmegaConf.create() if obj is None else OmegaConf.create(obj)
     except Exception as exc:  # OmegaConf's own errors (interpolations, keys)
         first = (str(exc).strip().splitlines() or [type(exc).__name__])[0]
-        raise RunFileError(f"{path} does not load as a config ({first}); {fix}") from None
+        raise RunFileError(f"{path} does not load as a config ({first}); {_CONFIG_FIX}") from None
     if not isinstance(cfg, DictConfig):
-        raise RunFileError(f"{path} holds a YAML {type(cfg).__name__}, not a mapping; {fix}")
+        raise RunFileError(f"{path} holds a YAML {type(cfg).__name__}, not a mapping; {_CONFIG_FIX}")
     return cfg
 
 
