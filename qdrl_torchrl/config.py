@@ -226,6 +226,11 @@ def command_line_overrides(argv: list[str]) -> list[str]:
 FLAGS_WITH_VALUE = {"--config-path", "-cp", "--config-name", "-cn", "--config-dir", "-cd", "--cfg", "-c",
                     "--package", "-p", "--experimental-rerun", "--info", "-i", "--shell-completion", "-sc"}
 
+# Hydra's modes, of which a command takes one (short flag -> its long name)
+HYDRA_MODES = {flag: long for long, short in [("--run", "-r"), ("--multirun", "-m"), ("--cfg", "-c"),
+                                              ("--info", "-i"), ("--shell-completion", "-sc")]
+               for flag in (long, short)}
+
 
 def schema_keys(schema=Config, prefix: str = "") -> dict[str, bool]:
     """Every key path of the schema -> whether below it any key is allowed (a ``Dict`` field)."""
@@ -635,6 +640,10 @@ def check_command_line(argv: list[str]) -> DictConfig | None:
     overrides = command_line_overrides(argv)
     check_overrides(overrides, dirs)
     flags = [a for i, a in enumerate(argv) if a.startswith("-") and not (i and argv[i - 1] in FLAGS_WITH_VALUE)]
+    modes = sorted({HYDRA_MODES[f.split("=", 1)[0]] for f in flags if f.split("=", 1)[0] in HYDRA_MODES})
+    if len(modes) > 1:  # Hydra would raise a ValueError (a traceback) for these
+        raise ConfigError(f"{' and '.join(modes)} together; expected at most one of "
+                          f"{', '.join(sorted(set(HYDRA_MODES.values())))}")
     ours = {"-m", "--multirun", "--config-dir", "-cd", "--config-path", "-cp", "--config-name", "-cn"}
     if any(f.split("=", 1)[0] not in ours for f in flags):
         return None  # --help, --cfg, ...: Hydra's own modes

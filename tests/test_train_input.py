@@ -69,6 +69,8 @@ REFUSED = [
      "OWN/circuit/typo.yaml:3: unknown key 'encodng' in a circuit file; did you mean 'encoding'?"),
     (["--config-dir", "OWN", "arch=pqc", "circuit=broken"], "OWN/circuit/broken.yaml:3: not valid YAML"),
     (["arch=pqc", "circuit=mine"], "unknown circuit 'mine'"),  # not in the package: say where yours go
+    (["-m", "seed=0,1", "--cfg", "job"], "--cfg and --multirun together; expected at most one of --cfg, --info,"),
+    (["--run", "--info"], "--info and --run together"),
 ]
 
 
