@@ -162,3 +162,35 @@ def test_replay_buffer_samples_uniformly_from_what_was_stored():
     assert seen.min() >= 50 and seen.max() <= 99
     counts = torch.bincount(seen - 50, minlength=50).float()
     assert counts.min() > 0.5 * counts.mean() and counts.max() < 1.5 * counts.mean()
+
+
+@pytest.mark.parametrize("kind", ["uniform", "prioritized"])
+@pytest.mark.parametrize("n_frames", [1, 499, 1200])
+def test_the_chunked_warm_up_stores_what_one_extend_per_step_stores(kind, n_frames):
+    from qdrl_torchrl.training.loop import WARM_UP_CHUNK, StopRequest, random_warm_up
+
+    assert n_frames == 1 or n_frames % WARM_UP_CHUNK  # a short last chunk (1200: 500, 500, 200)
+    steps = [batch([False], [i % 7 == 6], seed=i) for i in range(n_frames)]
+    one_by_one = make_replay_buffer(2000, 64, kind=kind)
+    for step in steps:
+        one_by_one.extend(step)
+    chunked = make_replay_buffer(2000, 64, kind=kind)
+    updates = []
+    random_warm_up(iter(steps), chunked, n_frames, type("Bar", (), {"update": lambda self, n: updates.append(n)})(),
+                   StopRequest())
+    assert len(chunked) == len(one_by_one) == n_frames and len(updates) == n_frames
+    assert (chunked[:n_frames] == one_by_one[:n_frames]).all()
+    if kind == "prioritized":  # every new transition at the highest priority so far, as one by one
+        idx = torch.arange(n_frames)
+        assert torch.equal(chunked.sampler._sum_tree[idx], one_by_one.sampler._sum_tree[idx])
+    a, b = (_seeded_sample(buffer) for buffer in (one_by_one, chunked))
+    assert (a.exclude("index", "priority_weight") == b.exclude("index", "priority_weight")).all()
+
+
+def _seeded_sample(buffer):
+    """A sample drawn after seeding torch and numpy (TorchRL's prioritized sampler draws from numpy)."""
+    import numpy as np
+
+    torch.manual_seed(5)
+    np.random.seed(5)
+    return buffer.sample()

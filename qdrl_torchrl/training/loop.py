@@ -294,14 +294,24 @@ def train(plan: RunPlan, command: str | None = None) -> dict:
     return summary_of(state, cfg, agent.n_params, mode, circuit=execution_counts(agent.actor))
 
 
+WARM_UP_CHUNK = 500  # random steps per buffer.extend: one write per step costs as much as the step
+
+
 def random_warm_up(frames, buffer, n_frames: int, bar, stop: StopRequest) -> float:
-    """Fill the replay buffer with ``n_frames`` random steps; returns the seconds it took."""
+    """Fill the replay buffer with ``n_frames`` random steps; returns the seconds it took.
+
+    The steps are stored in chunks of :data:`WARM_UP_CHUNK`, in order: the same storage as one
+    ``extend`` per step (the sampler draws nothing while storing), at a fraction of the cost."""
     t0 = time.perf_counter()
-    for _ in range(n_frames):
-        buffer.extend(next(frames))
+    chunk = []
+    for i in range(n_frames):
+        chunk.append(next(frames))
         bar.update(1)
         if stop.signum is not None:  # nothing to checkpoint yet: a rerun starts over
             raise Interrupted(stop.signum, None)
+        if len(chunk) == WARM_UP_CHUNK or i == n_frames - 1:
+            buffer.extend(torch.cat(chunk))
+            chunk = []
     return time.perf_counter() - t0
 
 
