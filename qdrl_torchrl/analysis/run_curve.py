@@ -27,8 +27,10 @@ def plot_run(run_dir: str | Path) -> Figure:
     row, _ = load_run_record(run_dir)
     rd = RunDir(run_dir)
     series = {name: rd.read_scalar(name) for name in (*PANELS, "eval/reward_std")}
-    fig = Figure(figsize=(7.0, 8.0), layout="constrained")
-    axes = fig.subplots(len(PANELS), 1, sharex=True)
+    # fixed margins: matplotlib's constrained layout would double the cost of every run's savefig
+    fig = Figure(figsize=(7.0, 8.0))
+    axes = fig.subplots(len(PANELS), 1, sharex=True,
+                        gridspec_kw=dict(left=0.14, right=0.97, top=0.95, bottom=0.06, hspace=0.1))
     ev, std = series["eval/reward_mean"], series["eval/reward_std"].reindex(series["eval/reward_mean"].index)
     ax = axes[0]
     if len(ev):
@@ -61,6 +63,7 @@ def plot_run(run_dir: str | Path) -> Figure:
     axes[3].set_xlabel("training iteration")
     for ax in axes:
         ax.grid(alpha=0.3)
+    fig.align_ylabels(axes)
     status = ("solved at iteration %d" % row["steps_to_solve"] if row["solved"] is True
               else "not solved" if row["solved"] is False else row["status"])
     fig.suptitle(f"{row['run_name']}: {status}", fontsize=10)
