@@ -180,7 +180,8 @@ def test_a_group_stopped_mid_run_resumes_to_the_csvs_of_one_not_stopped(tmp_path
     overrides = [*TINY, *model, "max_iterations=300", "seed=0", "lockstep=2"]
     env = {**os.environ, "PYTHONUNBUFFERED": "1"}
     base = [sys.executable, "-m", "qdrl_torchrl.train", *overrides]
-    subprocess.run([*base, f"out_dir={tmp_path / 'whole'}"], check=True, env=env, capture_output=True)
+    # the signal needs a process of its own; the run not stopped and the resume run in this one
+    _train(tmp_path / "whole", *overrides[len(TINY):])
     stopped = subprocess.Popen([*base, f"out_dir={tmp_path / 'stopped'}"], env=env, stdout=subprocess.PIPE,
                                stderr=subprocess.STDOUT, text=True)
     checkpoints = [tmp_path / "stopped" / f"3x3-{label}-seed{s}" / "checkpoint.pt" for s in (0, 1)]
@@ -192,7 +193,7 @@ def test_a_group_stopped_mid_run_resumes_to_the_csvs_of_one_not_stopped(tmp_path
     assert stopped.returncode == 143, out
     assert "resume with" in out
     assert not any((tmp_path / "stopped" / f"3x3-{label}-seed{s}" / "summary.json").exists() for s in (0, 1))
-    subprocess.run([*base, f"out_dir={tmp_path / 'stopped'}"], check=True, env=env, capture_output=True)
+    _train(tmp_path / "stopped", *overrides[len(TINY):])
     for s in (0, 1):
         name = f"3x3-{label}-seed{s}"
         _assert_same_scalars(tmp_path / "whole" / name, tmp_path / "stopped" / name)

@@ -16,7 +16,7 @@ from hydra import compose, initialize_config_dir
 from qdrl_torchrl.config import CONF_DIR, ConfigError
 from qdrl_torchrl.train import run
 from qdrl_torchrl.training.checkpoint import load_checkpoint
-from support import build_once
+from support import build_once, run_in_process
 
 # 400 iterations, a checkpoint at 200: a kill after it leaves 200 iterations to resume
 ARGS = ["env=3x3", "+model=nn-16x16", "max_iterations=400", "init_random_frames=100", "eval.every=50",
@@ -99,14 +99,16 @@ def test_a_signal_stops_with_a_checkpoint_and_the_resumed_run_is_bit_identical(s
 
 
 @pytest.mark.slow
-def test_a_stopped_pqc_run_goes_on_from_its_checkpoints_circuit_counts(tmp_path):
+def test_a_stopped_pqc_run_goes_on_from_its_checkpoints_circuit_counts(tmp_path, monkeypatch, capfd):
     # mid-episode: the resume's collector probe and replayed actions are in the checkpoint's counts
     swap = {"+model=nn-16x16": "arch=pqc1", "max_iterations=400": "max_iterations=200",
             "checkpoint_every=200": "checkpoint_every=100"}
     pqc = [swap.get(a, a) for a in ARGS] + ["layers=3", "seed=5"]
     cmds = {d: [sys.executable, "-m", "qdrl_torchrl.train", f"out_dir={tmp_path / d}", *pqc]
             for d in ("straight", "stopped")}
-    subprocess.run(cmds["straight"], check=True, capture_output=True, cwd=tmp_path)
+    # the signal needs a process of its own; the run not stopped goes in this one
+    assert run_in_process("qdrl_torchrl.train", *cmds["straight"][3:], cwd=tmp_path, monkeypatch=monkeypatch,
+                          capfd=capfd).returncode == 0
     run_dir = tmp_path / "stopped" / "3x3-pqc1-L3-seed5"
     proc = start(cmds["stopped"], tmp_path)
     wait_for("scalars/circuit/executions_learn.csv", run_dir, proc)
@@ -128,7 +130,7 @@ def test_a_stopped_pqc_run_goes_on_from_its_checkpoints_circuit_counts(tmp_path)
 
 
 @pytest.mark.slow
-def test_a_killed_run_resumes_bit_identically(straight, tmp_path):
+def test_a_killed_run_resumes_bit_identically(straight, tmp_path, monkeypatch, capfd):
     """(Also what test_train_cli's killed-run test checked: the same run, now one test.)"""
     out = tmp_path / "runs"
     cmd = train_cmd(out, "seed=11")
@@ -140,12 +142,13 @@ def test_a_killed_run_resumes_bit_identically(straight, tmp_path):
     assert not (run_dir / "summary.json").exists(), "the run finished before it could be killed"
     ckpt_iteration = load_checkpoint(run_dir / "checkpoint.pt")["loop"]["iteration"]
     assert 0 < ckpt_iteration < 400
-    again = subprocess.run(cmd, capture_output=True, text=True, cwd=tmp_path)
+    # the resume and the third call in this process (the kill was the one that needed a process)
+    again = run_in_process("qdrl_torchrl.train", *cmd[3:], cwd=tmp_path, monkeypatch=monkeypatch, capfd=capfd)
     assert again.returncode == 0, again.stderr
     assert_same_run(straight, run_dir)
     # a third call skips the complete run
-    third = subprocess.run(cmd, capture_output=True, text=True, cwd=tmp_path)
-    assert "complete already, skipped" in third.stdout
+    third = run_in_process("qdrl_torchrl.train", *cmd[3:], cwd=tmp_path, monkeypatch=monkeypatch, capfd=capfd)
+    assert third.returncode == 0 and "complete already, skipped" in third.stdout
 
 
 def tiny_cfg(out: Path, *overrides: str):
