@@ -9,8 +9,8 @@ Usage::
 Each repeat builds the training env, collector and replay buffer of a run (``make_env``,
 ``make_collector``, ``make_replay_buffer``: the paper's 20,000-transition uniform buffer) and
 fills the buffer with ``steps`` random steps, the two ways alternated (before, now, before, ...)
-from the same seed; the two storages are checked equal. Prints ms per step (median over
-repeats) for the whole warm-up and for its buffer writes, and the ratio before / now.
+from the same seed; the two storages are checked equal. Prints ms per warm-up step (median over
+repeats; environment steps and collector included, as a run pays them) and the ratio before / now.
 """
 
 from __future__ import annotations
