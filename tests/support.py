@@ -52,8 +52,9 @@ def run_in_process(module: str, *args: str, cwd: Path, monkeypatch, capfd) -> Co
         for hidden in (DeprecationWarning, PendingDeprecationWarning, ImportWarning, ResourceWarning):
             warnings.simplefilter("ignore", hidden)
         try:
-            entry.main(list(args)) if module != "qdrl_torchrl.train" else entry.main()
-            status = 0
+            returned = entry.main(list(args)) if module != "qdrl_torchrl.train" else entry.main()
+            # a main that returns its exit status (sys.exit(main()) under __main__)
+            status = returned if isinstance(returned, int) else 0
         except SystemExit as exc:
             status = exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 1)
             if isinstance(exc.code, str):

@@ -74,7 +74,7 @@ SWEEP_BUDGET = ["max_iterations=20", "init_random_frames=64"]  # the machinery, 
 
 
 @pytest.mark.slow
-def test_two_job_local_multirun_end_to_end(tmp_path):
+def test_two_job_local_multirun_end_to_end(tmp_path, monkeypatch, capfd):
     out = tmp_path / "sweep"
     proc = run_module("qdrl_torchrl.train", "-m", "+sweep=smoke", f"out_dir={out}", "hydra.launcher.n_jobs=2",
                       *SWEEP_BUDGET, cwd=tmp_path, timeout=900)
@@ -85,15 +85,16 @@ def test_two_job_local_multirun_end_to_end(tmp_path):
     command = json.loads((out / "3x3-pqc1-L12-seed1" / "meta.json").read_text())["command"]
     assert command.split()[1:3] == ["-m", "qdrl_torchrl.train"], command
     assert {"+sweep=smoke", "+model=pqc1-L12", "seed=1", *SWEEP_BUDGET} <= set(command.split()), command
-    # rerunning the sweep skips every complete run (one job at a time: no workers to start)
-    again = run_module("qdrl_torchrl.train", "-m", "+sweep=smoke", f"out_dir={out}", "hydra.launcher.n_jobs=1",
-                       *SWEEP_BUDGET, cwd=tmp_path, timeout=900)
+    # rerunning the sweep skips every complete run (one job at a time: no workers to start, so
+    # it and the report run in this process)
+    again = run_in_process("qdrl_torchrl.train", "-m", "+sweep=smoke", f"out_dir={out}", "hydra.launcher.n_jobs=1",
+                           *SWEEP_BUDGET, cwd=tmp_path, monkeypatch=monkeypatch, capfd=capfd)
     assert again.returncode == 0
     assert again.stdout.count("complete already, skipped") == 4, again.stdout
     # the analysis reads the real sweep (the notebooks run on hand-made sweeps in
     # test_analysis_notebooks.py, on the same loader)
-    report = run_module("qdrl_torchrl.analysis", "report", str(out), "--out", str(tmp_path / "report"),
-                        cwd=tmp_path, timeout=300)
+    report = run_in_process("qdrl_torchrl.analysis.__main__", "report", str(out), "--out", str(tmp_path / "report"),
+                            cwd=tmp_path, monkeypatch=monkeypatch, capfd=capfd)
     assert report.returncode == 0, report.stderr
     assert "4 runs loaded" in report.stdout
     res3 = (tmp_path / "report" / "tables" / "res3.md").read_text()
