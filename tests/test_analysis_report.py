@@ -166,3 +166,42 @@ def test_the_report_draws_a_circuit_run_several_ways_in_one_panel(tmp_path, swee
     # exact runs only: no figure
     assert plot_variants(load_sweep(sweep).evals, load_sweep(sweep).runs) is None
     assert (report.out / "figures").is_dir() and not (report.out / "figures" / "variants.png").exists()
+
+
+def test_the_variants_table_compares_each_way_with_the_exact_one(tmp_path):
+    """Table variants: each way of a circuit against its exact way, checked against scipy's
+    Welch test and t-interval computed here from the steps the runs were written with."""
+    import math
+
+    import yaml
+    from scipy import stats
+
+    from qdrl_torchrl.analysis import variant_statistics, variants_table
+
+    # steps to solve: exact 1000, 2000, 2000; p0.001 2000, 4000, 5000; N1000 never (the cap 6000)
+    ways = {"L24": ({}, [1, 2, 2]), "L24-p0.001": ({"noise": 0.001}, [2, 4, 5]),
+            "L24-N1000-shift": ({"shots": 1000, "gradient": "parameter_shift"}, [None, None])}
+    for size, (arch, solve_at) in ways.items():
+        for seed, k in enumerate(solve_at):
+            rewards = [-2] * (k or 6) + ([11] if k else [])
+            d = write_run(tmp_path, "3x3", "pqc3", size, seed, rewards, layers=24, params=444, eval_every=1000,
+                          max_iterations=6000, threshold=10.5)
+            cfg = yaml.safe_load((d / "config.yaml").read_text())
+            cfg["arch"].update(arch)
+            (d / "config.yaml").write_text(yaml.safe_dump(cfg))
+    vs = variant_statistics(load_sweep(tmp_path).runs).set_index("size_label")
+    assert list(vs.index) == ["L=24", "L=24 N1000 shift", "L=24 p0.001"]
+    assert vs.loc["L=24 p0.001", ["n_solved", "n_runs", "mean"]].tolist() == [3, 3, pytest.approx(11000 / 3)]
+    assert vs.loc["L=24 N1000 shift", ["n_solved", "mean"]].tolist() == [0, 6000]
+    exact, noisy = [1000, 2000, 2000], [2000, 4000, 5000]
+    welch = stats.ttest_ind(noisy, exact, equal_var=False)
+    assert vs.loc["L=24 p0.001", "welch_p"] == pytest.approx(welch.pvalue)
+    half = stats.t.ppf(0.975, 2) * stats.sem(noisy)
+    assert vs.loc["L=24 p0.001", ["ci_lo", "ci_hi"]].tolist() == pytest.approx([11000 / 3 - half, 11000 / 3 + half])
+    assert vs.loc["L=24 p0.001", "diff"] == pytest.approx(11000 / 3 - 5000 / 3)
+    assert math.isnan(vs.loc["L=24", "diff"]) and math.isnan(vs.loc["L=24 N1000 shift", "executions_learn"])
+    md = variants_table(variant_statistics(load_sweep(tmp_path).runs)).to_markdown()
+    assert "| 3x3     | PQC-3   | L=24 N1000 shift | 444     | 0/2      | 6,000  |" in md
+    # the report writes it
+    build_report(tmp_path, tmp_path / "report")
+    assert "L=24 p0.001" in (tmp_path / "report" / "tables" / "variants.md").read_text()

@@ -106,37 +106,29 @@ def test_the_executions_table_is_what_the_kept_pqc_runs_give():
     assert len(shown) == len(table.cells)  # no row without its runs
 
 
+# the exact runs of the paper's 3x3 circuits, beside which the variants are kept
+EXACT_3X3 = ("repro_3x3", "scaling_3x3", "released_wiring")
+
+
+def assert_variants_table(title_start: str, variants: str) -> None:
+    """The variants table of the section: each circuit of ``docs/results/<variants>`` (run with
+    shots or noise) against the same circuit with exact values (its 20 Table scaling runs)."""
+    from qdrl_torchrl.analysis import variant_statistics, variants_table
+
+    kept = load_sweep(RESULTS / variants)
+    assert kept.n_skipped == 0, kept.skipped
+    assert len(kept.runs), f"no runs in docs/results/{variants}"
+    table = variants_table(variant_statistics(load_sweep([RESULTS / variants, *(RESULTS / n for n in EXACT_3X3)]).runs))
+    text = section(title_start)
+    circuits = {(a, s.split()[0]) for a, s in zip(kept.runs["arch"], kept.runs["size_label"])}
+    rows = [c for c, (_, r) in zip(table.cells, table.data.iterrows())
+            if (r["arch"], str(r["size_label"]).split()[0]) in circuits]
+    assert len(rows) == len(kept.runs.groupby(["arch", "size_label"])) + len(circuits)  # each way, and exact
+    for cells in rows:
+        assert table_row(text, *cells[:3]) == cells
+    shown = [ln for ln in text.splitlines() if ln.startswith("| 3x3 ")]
+    assert len(shown) == len(rows)  # no row without its runs
+
+
 def test_the_gate_noise_table_is_what_its_logs_give():
-    # each noisy configuration kept in docs/results/noise_3x3 against the same circuit with exact
-    # values (its 20 Table scaling runs), and the exact row itself
-    import pandas as pd
-
-    from qdrl_torchrl.analysis import compare_steps
-    from qdrl_torchrl.analysis.statistics import execution_statistics
-
-    noisy = load_sweep(RESULTS / "noise_3x3")
-    assert noisy.n_skipped == 0, noisy.skipped
-    exact = load_sweep([RESULTS / "repro_3x3", RESULTS / "scaling_3x3", RESULTS / "released_wiring"]).runs
-    bases = {(a, s.split()[0]) for a, s in zip(noisy.runs["arch"], noisy.runs["size_label"])}
-    exact = exact[[key in bases for key in zip(exact["arch"], exact["size_label"])]]
-    runs = pd.concat([exact, noisy.runs], ignore_index=True)
-    stats = step_statistics(runs)
-    executions = execution_statistics(runs).set_index(["arch", "size_label"])["executions_learn"]
-    text = section("Gate noise")
-    for r in stats.itertuples():
-        steps_of = lambda size: runs[(runs["arch"] == r.arch) & (runs["size_label"] == size)]["steps"]  # noqa: E731
-        _, lo, hi = mean_ci(steps_of(r.size_label))
-        expected = [f"{r.n_solved}/{r.n_runs}", steps(r.mean), f"{steps(lo)} to {steps(hi)}", steps(r.median),
-                    steps(r.std)]
-        base = r.size_label.split()[0]
-        if r.size_label == base:
-            expected += ["–"] * 4
-        else:
-            c = compare_steps(steps_of(r.size_label), steps_of(base))
-            p = lambda x: "< 0.001" if x < 0.001 else f"{x:.3f}"  # noqa: E731
-            expected += [steps(c["diff"]), f"{steps(c['diff_lo'])} to {steps(c['diff_hi'])}", p(c["welch_p"]),
-                         p(c["mw_p"])]
-        expected.append(f"{executions[(r.arch, r.size_label)]:.2e}")
-        assert table_row(text, "3x3", r.arch_label, r.size_label)[3:] == expected, (r.arch, r.size_label)
-    shown = [ln for ln in text.splitlines() if ln.startswith("| 3x3 |")]
-    assert len(shown) == len(stats)  # no row without its runs
+    assert_variants_table("Gate noise", "noise_3x3")

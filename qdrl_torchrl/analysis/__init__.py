@@ -28,10 +28,12 @@ from .statistics import (
     curve_band,
     dynamic_statistics,
     execution_statistics,
+    execution_variants,
     mean_ci,
     scaling_statistics,
     step_statistics,
     t_quantile,
+    variant_statistics,
     wallclock_statistics,
 )
 from .tables import (
@@ -43,6 +45,7 @@ from .tables import (
     results_table,
     scaling_comparison_table,
     scaling_table,
+    variants_table,
     wallclock_table,
 )
 
@@ -50,10 +53,10 @@ __all__ = [
     "EVAL_COLUMNS", "RUN_COLUMNS", "SweepData", "check_summary", "find_run_dirs", "load_run_record", "load_sweep",
     "notebook_sweep_root", "parse_run_name", "read_scalar_csv", "read_run_scalars", "size_label",
     "best_configurations", "carry_forward", "compare_steps", "curve_band", "dynamic_statistics",
-    "execution_statistics", "mean_ci",
-    "scaling_statistics", "step_statistics", "t_quantile", "wallclock_statistics",
+    "execution_statistics", "execution_variants", "mean_ci",
+    "scaling_statistics", "step_statistics", "t_quantile", "variant_statistics", "wallclock_statistics",
     "Table", "dyn_stats_comparison_table", "dyn_stats_table", "executions_table", "results_comparison_table",
-    "results_table", "scaling_comparison_table", "scaling_table", "wallclock_table",
+    "results_table", "scaling_comparison_table", "scaling_table", "variants_table", "wallclock_table",
     "build_report", "EmptySweepError",
 ]
 

@@ -26,7 +26,7 @@ import numpy as np
 import pandas as pd
 
 from .loading import ARCH_LABELS, ARCH_ORDER, STATIC_ENVS
-from .statistics import best_configurations, curve_band, order_configs
+from .statistics import best_configurations, curve_band, execution_variants, order_configs
 
 __all__ = ["plot_box", "plot_best", "plot_dynamic", "plot_variants", "execution_variants", "save_figure", "scale_negative",
            "ARCH_COLORS"]
@@ -168,19 +168,6 @@ def plot_dynamic(evals: pd.DataFrame, env: str = "dynamic", negative_scale: floa
             ax.legend(fontsize=7, loc="upper left")
     fig.tight_layout()
     return fig
-
-
-def execution_variants(runs: pd.DataFrame) -> list[tuple[str, str, str, list[str]]]:
-    """The circuits run more than one way: ``(env, arch, size, [size_label, ...])`` with the
-    exact way first (``size_label`` is ``size`` plus ``models.factory.execution_variant``'s
-    tokens: ``"L=24"``, ``"L=24 N1000 shift"``, ``"L=24 p0.001"``)."""
-    out = []
-    base = runs["size_label"].astype(str).str.split(" ").str[0]
-    for (env, arch, size), g in runs.assign(base=base).groupby(["env", "arch", "base"], sort=False):
-        labels = sorted(dict.fromkeys(g["size_label"]), key=lambda s: (s != size, s))
-        if len(labels) > 1:
-            out.append((env, arch, size, labels))
-    return out
 
 
 def plot_variants(evals: pd.DataFrame, runs: pd.DataFrame, negative_scale: float = 0.1, confidence: float = 0.95,

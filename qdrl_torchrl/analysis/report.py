@@ -6,9 +6,9 @@ Layout written by :func:`build_report` (``out``)::
     runs.csv, evals.csv       the tidy DataFrames (one row per run / per run and eval step)
     skipped.csv               run directories left out, with the reason
     tables/<name>.md, .tex    res3 res4 res5 (+ _vs_paper), scaling (+ _vs_paper),
-                              dyn_stats (+ _vs_paper), wallclock, executions (PQC runs) -- those
-                              the sweep has data for
-    figures/<name>.png, .pdf  box, best_20, dyn_res
+                              dyn_stats (+ _vs_paper), wallclock, executions (PQC runs), variants
+                              (a circuit run more than one way) -- those the sweep has data for
+    figures/<name>.png, .pdf  box, best_20, dyn_res, variants
 """
 from __future__ import annotations
 
@@ -66,6 +66,9 @@ def build_tables(data: SweepData) -> dict[str, tables.Table]:
     ex = statistics.execution_statistics(runs)
     if len(ex):
         out["executions"] = tables.executions_table(ex)
+    vs = statistics.variant_statistics(runs)
+    if len(vs):
+        out["variants"] = tables.variants_table(vs)
     return out
 
 

@@ -39,6 +39,8 @@ __all__ = [
     "dynamic_statistics",
     "wallclock_statistics",
     "execution_statistics",
+    "execution_variants",
+    "variant_statistics",
     "order_configs",
 ]
 
@@ -379,3 +381,53 @@ def execution_statistics(runs: pd.DataFrame) -> pd.DataFrame:
                          "executions_learn_parameter_shift", "shots_total")},
         })
     return order_configs(pd.DataFrame(rows, columns=cols))
+
+
+def execution_variants(runs: pd.DataFrame) -> list[tuple[str, str, str, list[str]]]:
+    """The circuits run more than one way: ``(env, arch, size, [size_label, ...])`` with the
+    exact way first (``size_label`` is ``size`` plus ``models.factory.execution_variant``'s
+    tokens: ``"L=24"``, ``"L=24 N1000 shift"``, ``"L=24 p0.001"``)."""
+    out = []
+    base = runs["size_label"].astype(str).str.split(" ").str[0]
+    for (env, arch, size), g in runs.assign(base=base).groupby(["env", "arch", "base"], sort=False):
+        labels = sorted(dict.fromkeys(g["size_label"]), key=lambda s: (s != size, s))
+        if len(labels) > 1:
+            out.append((env, arch, size, labels))
+    return out
+
+
+def variant_statistics(runs: pd.DataFrame, confidence: float = 0.95) -> pd.DataFrame:
+    """Each circuit run more than one way (:func:`execution_variants`: finite shots, parameter
+    shift, gate noise) against its exact way, in a world with a solve threshold.
+
+    One row per way, the exact way first: the :func:`step_statistics` columns, ``ci_lo`` and
+    ``ci_hi`` (:func:`mean_ci` of the steps at ``confidence``), for a variant its
+    :func:`compare_steps` against the exact way (``diff``, ``diff_lo``, ``diff_hi``,
+    ``welch_p``, ``mw_p``; NaN on the exact row), and from :func:`execution_statistics` the
+    circuit executions for learning and the shots in all, per solved run (``executions_learn``,
+    ``shots_total``).
+    """
+    extra = ["ci_lo", "ci_hi", "diff", "diff_lo", "diff_hi", "welch_p", "mw_p", "executions_learn", "shots_total"]
+    groups = execution_variants(runs)
+    stats = step_statistics(runs)
+    if not groups or stats.empty:
+        return pd.DataFrame(columns=[*stats.columns, *extra])
+    done = runs[(runs["status"] == "complete") & runs["steps"].notna()]
+    executions = execution_statistics(runs).set_index(CONFIG_KEYS)
+    rows = []
+    for env, arch, size, labels in groups:
+        steps_of = {label: done[(done["env"] == env) & (done["arch"] == arch) & (done["size_label"] == label)]["steps"]
+                    for label in labels}
+        for label in labels:
+            [row] = stats[(stats["env"] == env) & (stats["arch"] == arch) & (stats["size_label"] == label)].to_dict(
+                "records") or [None]
+            if row is None:  # no complete run of this way yet
+                continue
+            _, row["ci_lo"], row["ci_hi"] = mean_ci(steps_of[label], confidence)
+            vs = compare_steps(steps_of[label], steps_of[size], confidence) if label != size else {}
+            row.update({k: vs.get(k, math.nan) for k in ("diff", "diff_lo", "diff_hi", "welch_p", "mw_p")})
+            key = (env, arch, label)
+            for k in ("executions_learn", "shots_total"):
+                row[k] = executions.loc[key, k] if key in executions.index else math.nan
+            rows.append(row)
+    return pd.DataFrame(rows, columns=[*stats.columns, *extra])

@@ -28,6 +28,7 @@ __all__ = [
     "dyn_stats_comparison_table",
     "wallclock_table",
     "executions_table",
+    "variants_table",
     "RES_TABLE_NAMES",
 ]
 
@@ -365,3 +366,35 @@ def executions_table(ex: pd.DataFrame) -> Table:
            "online Q-values); shots in all (0: exact expectation values). Counts: as the runs counted them, "
            "or derived from their updates for runs logged before the counters (evaluation then unknown: –).")
     return Table("executions", cap, headers, cells, bold, groups, ex)
+
+
+def _fmt_p(p) -> str:
+    if p is None or pd.isna(p):
+        return "–"
+    return "< 0.001" if p < 0.001 else f"{float(p):.3f}"
+
+
+def variants_table(vs: pd.DataFrame) -> Table:
+    """Each circuit run more than one way against its exact way (``statistics.variant_statistics``)."""
+    headers = [("World", "World"), *_CFG_HEADERS, ("Solved", "Solved"), ("Mean", "Mean"),
+               ("95% interval", "95\\% interval"), ("Median", "Median"), ("Std.", "Std."),
+               ("vs exact: A - B", "vs exact: A $-$ B"), ("95% interval of A - B", "95\\% interval of A $-$ B"),
+               ("Welch p", "Welch $p$"), ("Mann-Whitney p", "Mann-Whitney $p$"),
+               ("Learning executions", "Learning executions"), ("Shots", "Shots")]
+    cells, groups = [], []
+    for _, r in vs.iterrows():
+        between = lambda lo, hi: "–" if pd.isna(lo) else f"{_fmt_int(lo)} to {_fmt_int(hi)}"  # noqa: E731
+        cells.append([str(r["env"]), *_cfg_cells(r["arch"], r["size_label"], r["params"]),
+                      f"{int(r['n_solved'])}/{int(r['n_runs'])}", _fmt_int(r["mean"]), between(r["ci_lo"], r["ci_hi"]),
+                      _fmt_int(r["median"]), _fmt_int(r["std"]), _fmt_int(r["diff"]),
+                      between(r["diff_lo"], r["diff_hi"]), _fmt_p(r["welch_p"]), _fmt_p(r["mw_p"]),
+                      _fmt_count(r["executions_learn"]), _fmt_count(r["shots_total"])])
+        groups.append(f"{r['env']} {r['arch']} {str(r['size_label']).split()[0]}")
+    bold = [[False] * len(headers) for _ in cells]
+    cap = ("A circuit run more than one way (finite shots N, parameter-shift gradients, depolarizing noise p) "
+           "against the same circuit with exact values (first row of each group): training steps to solve "
+           "(mean with its 95% t-interval, median, population std; a run that never solves counts as its "
+           "maximum), the difference of the means (A: the row, B: exact) with Welch's 95% interval, Welch's and "
+           "Mann-Whitney's two-sided p, and per solved run the circuit executions for learning and the shots "
+           "in all (0: exact expectation values; –: not counted by every solved run).")
+    return Table("variants", cap, headers, cells, bold, groups, vs)
