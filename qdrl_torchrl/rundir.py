@@ -602,16 +602,19 @@ def read_scalars(path: str | Path):
     if not data.strip():
         return pd.DataFrame({"step": pd.Series(dtype="int64"), "value": pd.Series(dtype="float64")})
     frame = None
-    try:  # the common case, a well-formed file, parsed as numbers in one go (a third column catches
-        # lines with a third field; a NaN, rare, sends the file to the careful reader)
-        table = pd.read_csv(io.BytesIO(data), header=None, names=["step", "value", "extra"],
-                            dtype="float64").to_numpy()
-    except (ValueError, pd.errors.ParserError, UnicodeDecodeError):
-        table = None
-    if table is not None:
-        step, value, extra = table.T
-        if np.isnan(extra).all() and not np.isnan(table[:, :2]).any() and (step == np.round(step)).all():
-            frame = pd.DataFrame({"step": step.astype(np.int64), "value": value})
+    if b"_" not in data:  # Python's int and float read 1_000; the careful reader does not
+        # the common case, a well-formed file of "int,number" lines: parsed by Python's int and
+        # float, several times faster than read_csv on files this small; anything else (a blank or
+        # malformed line, a third field, a NaN) goes to the careful reader
+        try:
+            pairs = [line.split(b",") for line in data.split(b"\n")[:-1]]
+            step = np.array([int(a) for a, _ in pairs], dtype=np.int64)
+            value = np.array([float(b) for _, b in pairs], dtype=np.float64)
+        except (ValueError, OverflowError):  # a line not of two fields, a field not a number, a step past int64
+            pass
+        else:
+            if not np.isnan(value).any():
+                frame = pd.DataFrame({"step": step, "value": value})
     if frame is None:
         frame = _read_line_by_line(path, data)
     steps = frame["step"].to_numpy()

@@ -6,6 +6,7 @@ the page, or a page edited without its logs, fails here.
 """
 from __future__ import annotations
 
+import functools
 from pathlib import Path
 
 import pytest
@@ -15,6 +16,22 @@ from qdrl_torchrl.analysis import dynamic_statistics, load_sweep, mean_ci, step_
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "docs" / "results"
 PAGE = (ROOT / "docs" / "REPRODUCTION.md").read_text(encoding="utf-8")
+
+
+@functools.cache
+def kept(name: str):
+    """``docs/results/<name>`` loaded once for the module (the tables share their roots), every
+    run directory in it usable."""
+    data = load_sweep(RESULTS / name)
+    assert data.n_skipped == 0, data.skipped
+    return data
+
+
+def kept_runs(*names: str):
+    """The runs of several kept roots, as one table."""
+    import pandas as pd
+
+    return pd.concat([kept(n).runs for n in names], ignore_index=True)
 
 
 def section(title_start: str) -> str:
@@ -63,7 +80,7 @@ def test_the_dynamic_table_is_what_its_logs_give(dynamic, label, arch, size):
 
 
 def test_the_released_wiring_table_is_what_its_logs_give():
-    data = load_sweep(RESULTS / "released_wiring")
+    data = kept("released_wiring")
     stats = step_statistics(data.runs)
     text = section("The released code's feature wiring")
     for first, arch in [("PQC-1 (`circuit=pqc1`, the paper's wiring)", "pqc1"),
@@ -80,8 +97,7 @@ def test_the_3x3_table_is_what_its_logs_give():
     # PQC-1 L=36 is the released-wiring experiment's faithful arm (same config, same seeds 0-9)
     import pandas as pd
 
-    runs = pd.concat([load_sweep(RESULTS / "repro_3x3").runs,
-                      load_sweep(RESULTS / "released_wiring").runs.query("arch == 'pqc1'")])
+    runs = pd.concat([kept("repro_3x3").runs, kept("released_wiring").runs.query("arch == 'pqc1'")])
     stats = step_statistics(runs)
     text = section("Results: 3x3")
     configs = set(zip(stats["arch"], stats["size_label"]))
@@ -96,8 +112,8 @@ def test_the_3x3_table_is_what_its_logs_give():
 def test_the_executions_table_is_what_the_kept_pqc_runs_give():
     from qdrl_torchrl.analysis import execution_statistics, executions_table
 
-    roots = [RESULTS / name for name in ("repro_3x3", "released_wiring", "scaling_3x3", "scaling_4x4", "scaling_5x5")]
-    table = executions_table(execution_statistics(load_sweep(roots).runs))
+    runs = kept_runs("repro_3x3", "released_wiring", "scaling_3x3", "scaling_4x4", "scaling_5x5")
+    table = executions_table(execution_statistics(runs))
     text = section("Finite shots and gate noise")
     assert table.cells, "no PQC runs in the kept logs"
     for cells in table.cells:
@@ -115,15 +131,14 @@ def assert_variants_table(title_start: str, variants: str) -> None:
     shots or noise) against the same circuit with exact values (its 20 Table scaling runs)."""
     from qdrl_torchrl.analysis import variant_statistics, variants_table
 
-    kept = load_sweep(RESULTS / variants)
-    assert kept.n_skipped == 0, kept.skipped
-    assert len(kept.runs), f"no runs in docs/results/{variants}"
-    table = variants_table(variant_statistics(load_sweep([RESULTS / variants, *(RESULTS / n for n in EXACT_3X3)]).runs))
+    ways = kept(variants).runs
+    assert len(ways), f"no runs in docs/results/{variants}"
+    table = variants_table(variant_statistics(kept_runs(variants, *EXACT_3X3)))
     text = section(title_start)
-    circuits = {(a, s.split()[0]) for a, s in zip(kept.runs["arch"], kept.runs["size_label"])}
+    circuits = {(a, s.split()[0]) for a, s in zip(ways["arch"], ways["size_label"])}
     rows = [c for c, (_, r) in zip(table.cells, table.data.iterrows())
             if (r["arch"], str(r["size_label"]).split()[0]) in circuits]
-    assert len(rows) == len(kept.runs.groupby(["arch", "size_label"])) + len(circuits)  # each way, and exact
+    assert len(rows) == len(ways.groupby(["arch", "size_label"])) + len(circuits)  # each way, and exact
     for cells in rows:
         assert table_row(text, *cells[:3]) == cells
     shown = [ln for ln in text.splitlines() if ln.startswith("| 3x3 ")]
