@@ -147,3 +147,7 @@ def assert_variants_table(title_start: str, variants: str) -> None:
 
 def test_the_gate_noise_table_is_what_its_logs_give():
     assert_variants_table("Gate noise", "noise_3x3")
+
+
+def test_the_finite_shots_table_is_what_its_logs_give():
+    assert_variants_table("Finite shots, stage B", "shots_3x3")
