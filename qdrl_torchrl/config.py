@@ -650,18 +650,25 @@ def check_command_line(argv: list[str]) -> DictConfig | None:
     multirun = bool({"-m", "--multirun"} & set(flags))
     name = (_flag_values(argv, "--config-name", "-cn") or ["config"])[-1]
     extra = _flag_values(argv, "--config-dir", "-cd")
-    runs = sweep_probes(overrides) if multirun else [overrides]
+    search = []
     if extra:  # --config-dir DIR: the same search path for the probe
         path = ",".join(f"file://{Path(d).resolve()}" for d in extra)
-        runs = [[*probe, f"hydra.searchpath=[{path}]"] for probe in runs]
+        search = [f"hydra.searchpath=[{path}]"]
     from hydra import compose, initialize_config_dir
 
+    def composed(probe: list[str], **kwargs) -> DictConfig:
+        try:
+            return compose(name, overrides=[*probe, *search], **kwargs)
+        except Exception as exc:  # Hydra's composition errors
+            raise ConfigError(_circuit_file_error(probe, dirs) or one_line(exc, probe)) from None
+
     with initialize_config_dir(config_dir=str(dirs[0].resolve()), version_base="1.3"):
+        runs = [overrides]
+        if multirun:  # the sweep a config file names (hydra.sweeper.params) is swept as well
+            hydra_cfg = composed(sweep_probes(overrides)[0], return_hydra_config=True).hydra
+            runs = sweep_probes(with_sweeper_params(hydra_cfg.sweeper.get("params"), overrides))
         for probe in runs:
-            try:
-                cfg = compose(name, overrides=probe)
-            except Exception as exc:  # Hydra's composition errors
-                raise ConfigError(_circuit_file_error(probe, dirs) or one_line(exc, probe)) from None
+            cfg = composed(probe)
             if multirun:
                 from qdrl_torchrl.plan import make_plan
 
@@ -695,6 +702,20 @@ def _circuit_file_error(overrides: list[str], dirs: list[Path]) -> str | None:
                 except ValueError as exc:
                     return str(exc)
     return None
+
+
+def with_sweeper_params(params, overrides: list[str]) -> list[str]:
+    """The overrides Hydra's basic sweeper sweeps: a config's ``hydra.sweeper.params`` (``key:
+    values``), then the command line's, one per key, a later one replacing an earlier one in its
+    place (as ``BasicSweeper.split_arguments`` does)."""
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+
+    parser = OverridesParser.create()
+    merged: dict[str, str] = {}
+    for text in [f"{k}={v}" for k, v in (params or {}).items()] + list(overrides):
+        (override,) = parser.parse_overrides([text])
+        merged[override.get_key_element()] = text
+    return list(merged.values())
 
 
 def sweep_probes(overrides: list[str]) -> list[list[str]]:

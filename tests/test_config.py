@@ -386,3 +386,23 @@ def test_a_bad_n_qubits_is_refused_by_name(n_qubits):
     with pytest.raises(ConfigError, match=f"n_qubits: expected an int >= 1; got {n_qubits}") as info:
         make_plan(config)
     assert "n_features" not in str(info.value)
+
+
+def test_a_sweep_files_own_params_are_probed_with_the_command_lines(tmp_path):
+    """``hydra.sweeper.params`` of a sweep file take part in the multirun check as Hydra's basic
+    sweeper takes them: a command-line key replaces the file's, the other keys stay (the noise
+    sweep's ``seed: 0`` is what its lockstep groups need), and a bad value in the file is refused
+    with one line before anything launches."""
+    from qdrl_torchrl.config import check_command_line, with_sweeper_params
+
+    assert with_sweeper_params({"+model": "a,b", "seed": 0, "arch.noise": "1e-4,1e-3"},
+                               ["+model=b", "out_dir=x"]) == ["+model=b", "seed=0", "arch.noise=1e-4,1e-3", "out_dir=x"]
+    assert check_command_line(["-m", "+sweep=noise_3x3", "+model=pqc1-L36", "arch.noise=1e-3"]) is None
+    sweeps = tmp_path / "sweep"
+    sweeps.mkdir()
+    (sweeps / "mine.yaml").write_text("# @package _global_\nlockstep: 5\nhydra:\n  sweeper:\n    params:\n"
+                                      "      seed: 0\n      arch.noise: 1e-3,2.0\n")
+    with pytest.raises(ConfigError, match=r"arch.noise: expected .*; got 2.0"):
+        check_command_line(["-m", "--config-dir", str(tmp_path), "+sweep=mine", "arch=pqc1"])
+    with pytest.raises(ConfigError, match=r"lockstep=5 needs seed=N"):
+        check_command_line(["-m", "--config-dir", str(tmp_path), "+sweep=mine", "arch=pqc1", "seed=null"])
