@@ -2,7 +2,7 @@
 # Beyond the paper, stage B of docs/REPRODUCTION.md ("Finite shots and gate noise: plan"): 3x3,
 # the paper's PQC-3 L=24 with every readout an N-shot estimate (N = 10,000 and 1,000) and
 # parameter-shift gradients from N-shot circuits, seeds 0-4 as single runs (lockstep is refused
-# with shots), at most 20,000 iterations. 0.17-0.31 s per iteration (measured): 6-64 minutes a run.
+# with shots), at most 20,000 iterations. 0.15-0.31 s per iteration (measured): 6-64 minutes a run.
 # python -m qdrl_torchrl.train -m +sweep=shots_3x3 hydra.launcher.n_jobs=2
 # (+model=pqc1-L36 for the other circuit; arch.shots=100 for stage C)
 # python -m qdrl_torchrl.analysis report runs/shots_3x3 docs/results/repro_3x3 \
