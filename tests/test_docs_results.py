@@ -150,4 +150,4 @@ def test_the_gate_noise_table_is_what_its_logs_give():
 
 
 def test_the_finite_shots_table_is_what_its_logs_give():
-    assert_variants_table("Finite shots, stage B", "shots_3x3")
+    assert_variants_table("Finite shots, stages B and C", "shots_3x3")
