@@ -168,6 +168,30 @@ def test_the_report_draws_a_circuit_run_several_ways_in_one_panel(tmp_path, swee
     assert (report.out / "figures").is_dir() and not (report.out / "figures" / "variants.png").exists()
 
 
+def test_a_way_of_running_has_one_colour_in_every_panel_of_the_variants_figure(tmp_path):
+    import yaml
+
+    from qdrl_torchrl.analysis.figures import plot_variants
+
+    # PQC-3 L=24 three ways (exact, N1000 shift, p0.001); PQC-1 L=36 two (exact, p0.001): p0.001
+    # is the third way of one panel and the second of the other
+    write_variant_runs(tmp_path)
+    for size, arch in (("L36", {}), ("L36-p0.001", {"noise": 0.001})):
+        d = write_run(tmp_path, "3x3", "pqc1", size, 0, [-2, 11], layers=36, params=444, eval_every=1000,
+                      max_iterations=3000, threshold=10.5)
+        cfg = yaml.safe_load((d / "config.yaml").read_text())
+        cfg["arch"].update(arch)
+        (d / "config.yaml").write_text(yaml.safe_dump(cfg))
+    data = load_sweep(tmp_path)
+    fig = plot_variants(data.evals, data.runs)
+    colours = [{t.get_text().split(" (n=")[0]: line.get_color() for t, line in
+                zip(ax.get_legend().get_texts(), ax.get_legend().get_lines())} for ax in fig.axes]
+    pqc1, pqc3 = sorted(colours, key=len)
+    assert list(pqc1) == ["L=36", "L=36 p0.001"] and len(pqc3) == 3
+    assert pqc1["L=36"] == pqc3["L=24"] and pqc1["L=36 p0.001"] == pqc3["L=24 p0.001"]
+    assert len(set(pqc3.values())) == 3
+
+
 def test_the_variants_table_compares_each_way_with_the_exact_one(tmp_path):
     """Table variants: each way of a circuit against its exact way, checked against scipy's
     Welch test and t-interval computed here from the steps the runs were written with."""

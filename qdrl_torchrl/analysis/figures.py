@@ -173,18 +173,22 @@ def plot_dynamic(evals: pd.DataFrame, env: str = "dynamic", negative_scale: floa
 def plot_variants(evals: pd.DataFrame, runs: pd.DataFrame, negative_scale: float = 0.1, confidence: float = 0.95,
                   thresholds: dict[str, float] | None = None) -> plt.Figure | None:
     """Figure variants: for every circuit run more than one way (:func:`execution_variants`), the
-    mean eval reward and 95 % band of each way; None when there is none."""
+    mean eval reward and 95 % band of each way, one panel per circuit; None when there is none.
+    A way has one colour in every panel (exact values: C0; ``N1000 shift``: the same colour for
+    each circuit), so panels read side by side."""
     groups = execution_variants(runs)
     if not groups:
         return None
+    ways = [label[len(size):].strip() for _, _, size, labels in groups for label in labels]
+    colour = {way: f"C{i}" for i, way in enumerate(sorted(dict.fromkeys(ways), key=lambda w: (w != "", w)))}
     fig, axes = plt.subplots(1, len(groups), squeeze=False, figsize=(5 * len(groups), 3.6))
     for ax, (env, arch, size, labels) in zip(axes[0], groups):
         sel = [evals[(evals["env"] == env) & (evals["arch"] == arch) & (evals["size_label"] == label)]
                for label in labels]
         grid = sorted(set().union(*[set(e["step"]) for e in sel]))
-        for i, (label, ev) in enumerate(zip(labels, sel)):
+        for label, ev in zip(labels, sel):
             _band(ax, curve_band(ev, "reward_mean", confidence, grid=grid), f"{label} (n={ev['run_id'].nunique()})",
-                  f"C{i}", negative_scale)
+                  colour[label[len(size):].strip()], negative_scale)
         if thresholds and thresholds.get(env) is not None and not pd.isna(thresholds[env]):
             ax.axhline(thresholds[env], color="k", ls="--", lw=0.8, label="threshold")
         ax.set_title(f"{env}, {ARCH_LABELS.get(arch, arch)} {size}")
