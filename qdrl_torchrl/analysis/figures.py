@@ -174,8 +174,8 @@ def plot_variants(evals: pd.DataFrame, runs: pd.DataFrame, negative_scale: float
                   thresholds: dict[str, float] | None = None) -> plt.Figure | None:
     """Figure variants: for every circuit run more than one way (:func:`execution_variants`), the
     mean eval reward and 95 % band of each way, one panel per circuit; None when there is none.
-    A way has one colour in every panel (exact values: C0; ``N1000 shift``: the same colour for
-    each circuit), so panels read side by side."""
+    Each way keeps its colour across the panels (exact values: C0), so that, e.g., ``N1000 shift``
+    of one circuit reads against the same way of another."""
     groups = execution_variants(runs)
     if not groups:
         return None
