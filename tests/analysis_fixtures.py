@@ -162,15 +162,23 @@ def make_fixture_sweep(root: str | Path, dynamic: bool = True, static: bool = Tr
     return root
 
 
+def write_way_run(root: Path, arch: str, layers: int, size: str, seed: int, rewards: list[float],
+                  way: dict) -> Path:
+    """A 3x3 circuit run (444 parameters, evaluated every 1000 of 3000 iterations) whose ``arch``
+    config is updated with ``way`` (``{"noise": 0.001}``, ``{"shots": 1000, ...}``; ``{}``: exact)."""
+    d = write_run(root, "3x3", arch, size, seed, rewards, layers=layers, params=444, eval_every=1000,
+                  max_iterations=3000, threshold=10.5)
+    cfg = yaml.safe_load((d / "config.yaml").read_text())
+    cfg["arch"].update(way)
+    (d / "config.yaml").write_text(yaml.safe_dump(cfg))
+    return d
+
+
 def write_variant_runs(root: Path) -> None:
     """3x3 PQC-3 L=24 run three ways, two seeds each: exact values (solves at 1000), depolarizing
     noise p = 0.001 (at 2000) and 1000 shots with parameter shift (never, in 3000)."""
     ways = {"L24": ({}, [-2, 11]), "L24-p0.001": ({"noise": 0.001}, [-2, 5, 11]),
             "L24-N1000-shift": ({"shots": 1000, "gradient": "parameter_shift"}, [-2, 0, 1, 2])}
-    for size, (arch, rewards) in ways.items():
+    for size, (way, rewards) in ways.items():
         for seed in (0, 1):
-            d = write_run(root, "3x3", "pqc3", size, seed, rewards, layers=24, params=444, eval_every=1000,
-                          max_iterations=3000, threshold=10.5)
-            cfg = yaml.safe_load((d / "config.yaml").read_text())
-            cfg["arch"].update(arch)
-            (d / "config.yaml").write_text(yaml.safe_dump(cfg))
+            write_way_run(root, "pqc3", 24, size, seed, rewards, way)

@@ -23,9 +23,9 @@ from qdrl_torchrl.analysis.__main__ import main  # noqa: E402
 from qdrl_torchrl.analysis.report import EmptySweepError, build_report  # noqa: E402
 
 try:
-    from analysis_fixtures import make_fixture_sweep, write_run, write_variant_runs
+    from analysis_fixtures import make_fixture_sweep, write_run, write_variant_runs, write_way_run
 except ImportError:
-    from tests.analysis_fixtures import make_fixture_sweep, write_run, write_variant_runs
+    from tests.analysis_fixtures import make_fixture_sweep, write_run, write_variant_runs, write_way_run
 
 
 @pytest.fixture(scope="module")
@@ -169,19 +169,13 @@ def test_the_report_draws_a_circuit_run_several_ways_in_one_panel(tmp_path, swee
 
 
 def test_a_way_of_running_has_one_colour_in_every_panel_of_the_variants_figure(tmp_path):
-    import yaml
-
     from qdrl_torchrl.analysis.figures import plot_variants
 
     # PQC-3 L=24 three ways (exact, N1000 shift, p0.001); PQC-1 L=36 two (exact, p0.001): p0.001
     # is the third way of one panel and the second of the other
     write_variant_runs(tmp_path)
-    for size, arch in (("L36", {}), ("L36-p0.001", {"noise": 0.001})):
-        d = write_run(tmp_path, "3x3", "pqc1", size, 0, [-2, 11], layers=36, params=444, eval_every=1000,
-                      max_iterations=3000, threshold=10.5)
-        cfg = yaml.safe_load((d / "config.yaml").read_text())
-        cfg["arch"].update(arch)
-        (d / "config.yaml").write_text(yaml.safe_dump(cfg))
+    for size, way in (("L36", {}), ("L36-p0.001", {"noise": 0.001})):
+        write_way_run(tmp_path, "pqc1", 36, size, 0, [-2, 11], way)
     data = load_sweep(tmp_path)
     fig = plot_variants(data.evals, data.runs)
     colours = [{t.get_text().split(" (n=")[0]: line.get_color() for t, line in
