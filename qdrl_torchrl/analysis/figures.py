@@ -179,8 +179,11 @@ def plot_variants(evals: pd.DataFrame, runs: pd.DataFrame, negative_scale: float
     groups = execution_variants(runs)
     if not groups:
         return None
-    ways = [label[len(size):].strip() for _, _, size, labels in groups for label in labels]
-    colour = {way: f"C{i}" for i, way in enumerate(sorted(dict.fromkeys(ways), key=lambda w: (w != "", w)))}
+    def way(size: str, label: str) -> str:  # the execution_variant tokens after the size ("" exact)
+        return label[len(size):].strip()
+
+    ways = [way(size, label) for _, _, size, labels in groups for label in labels]
+    colour = {w: f"C{i}" for i, w in enumerate(sorted(dict.fromkeys(ways), key=lambda w: (w != "", w)))}
     fig, axes = plt.subplots(1, len(groups), squeeze=False, figsize=(5 * len(groups), 3.6))
     for ax, (env, arch, size, labels) in zip(axes[0], groups):
         sel = [evals[(evals["env"] == env) & (evals["arch"] == arch) & (evals["size_label"] == label)]
@@ -188,7 +191,7 @@ def plot_variants(evals: pd.DataFrame, runs: pd.DataFrame, negative_scale: float
         grid = sorted(set().union(*[set(e["step"]) for e in sel]))
         for label, ev in zip(labels, sel):
             _band(ax, curve_band(ev, "reward_mean", confidence, grid=grid), f"{label} (n={ev['run_id'].nunique()})",
-                  colour[label[len(size):].strip()], negative_scale)
+                  colour[way(size, label)], negative_scale)
         if thresholds and thresholds.get(env) is not None and not pd.isna(thresholds[env]):
             ax.axhline(thresholds[env], color="k", ls="--", lw=0.8, label="threshold")
         ax.set_title(f"{env}, {ARCH_LABELS.get(arch, arch)} {size}")
