@@ -44,6 +44,10 @@ class EnvConfig:
     max_episode_steps: int = 200
     solved_threshold: Optional[float] = None  # null: no solve criterion, the full budget runs
     progress_margin: float = 0.1              # Turtlebot reward: metres of progress per +0.1
+    # The released code's world, option by option (qdrl_torchrl/fidelity.py; Turtlebot worlds only).
+    robot: str = "lean"                       # lean | released (its collision body and wheel radii)
+    cylinders: str = "cylinder"               # cylinder | sphere (the released collision shape)
+    reset: str = "exact"                      # exact | released (the base moved back, still moving)
 
 
 @dataclass
@@ -56,6 +60,7 @@ class ArchConfig:
     shots: Optional[int] = None               # PQC readouts from N shots (models.shots); null: exact
     gradient: str = "exact"                   # exact (autograd) | parameter_shift (models.shots.GRADIENTS)
     noise: Optional[float] = None             # depolarizing p after every gate, <= 6 qubits (models.noise)
+    init: str = "torch"                       # NN start: torch (nn.Linear) | keras (Glorot, zero biases: released)
 
 
 @dataclass
@@ -98,6 +103,9 @@ class EvalConfig:
 
     every: int = MISSING
     episodes: int = MISSING
+    # auto: one episode where the world is deterministic, else the episodes side by side on
+    # fresh copies; released: the episodes one after another on one env kept between evaluations
+    mode: str = "auto"
 
 
 @dataclass
@@ -322,10 +330,12 @@ def registries() -> dict[str, tuple[str, ...]]:
     from qdrl_torchrl.models.factory import arch_names
     from qdrl_torchrl.models.pqc import BACKENDS
     from qdrl_torchrl.training.components import BUFFER_KINDS, LOSS_FUNCTIONS
+    from qdrl_torchrl.fidelity import OPTIONS
     from qdrl_torchrl.training.environments import ENV_KINDS
 
     return {"arch.name": arch_names(), "arch.backend": tuple(BACKENDS),
-            "algo.loss": tuple(LOSS_FUNCTIONS), "env.kind": tuple(ENV_KINDS), "buffer.kind": BUFFER_KINDS}
+            "algo.loss": tuple(LOSS_FUNCTIONS), "env.kind": tuple(ENV_KINDS), "buffer.kind": BUFFER_KINDS,
+            **OPTIONS}
 
 
 def _is_int(value) -> bool:
@@ -533,6 +543,7 @@ def check(c: Config) -> None:
         if value not in allowed:
             raise ConfigError(f"{key}={value!r} is not allowed; expected one of {', '.join(allowed)}")
     check_env_name(c.env.name)
+    _check_fidelity(c)
     check_path("out_dir", c.out_dir)
     check_path("run_dir", c.run_dir)
     _check_model(c)
@@ -558,6 +569,18 @@ def check(c: Config) -> None:
         raise ConfigError(f"progress={c.progress!r} is not allowed; expected auto, true or false")
     if c.env.kind == "gym":
         check_gym_env(c.env.gym_id)
+
+
+def _check_fidelity(c: Config) -> None:
+    """The released world's options are the Turtlebot worlds' (``qdrl_torchrl.fidelity``)."""
+    from qdrl_torchrl.fidelity import OPTIONS
+
+    if c.env.kind != "turtlebot":
+        for key in ("env.robot", "env.cylinders", "env.reset"):
+            value = getattr(c.env, key.split(".")[1])
+            if value != OPTIONS[key][0]:
+                raise ConfigError(f"{key}={value} is not allowed with env={c.env.name}; expected "
+                                  f"{key}={OPTIONS[key][0]} (the option is the Turtlebot worlds')")
 
 
 def _check_seams(c: Config) -> None:

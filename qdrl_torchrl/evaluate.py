@@ -85,7 +85,7 @@ def main(argv: list[str] | None = None) -> dict:
     args = parse_args(argv)
     from qdrl_torchrl.trained import load_agent
     from qdrl_torchrl.training.environments import make_eval_env, make_gym_env
-    from qdrl_torchrl.training.evaluation import evaluate
+    from qdrl_torchrl.training.evaluation import eval_env_count, evaluate
 
     run_dir = args.run_dir
     try:  # config.yaml read and checked, the checkpoint checked against it (keys, shapes, world, specs)
@@ -101,7 +101,7 @@ def main(argv: list[str] | None = None) -> dict:
         sys.exit(2)
     episodes = args.episodes or cfg.eval.episodes
     mode = plan.eval_mode
-    eval_env = make_eval_env(world.kind, world.gym_id, n_envs=1 if mode == "single-deterministic" else episodes,
+    eval_env = make_eval_env(world.kind, world.gym_id, n_envs=eval_env_count(mode, episodes),
                              max_episode_steps=world.max_episode_steps, progress_margin=world.progress_margin)
     result = evaluate(eval_env, agent.actor, n_episodes=episodes, max_steps=world.max_episode_steps, mode=mode,
                       seed=args.seed)

@@ -66,7 +66,7 @@ class RunPlan:
         """Keyword arguments of ``models.make_qnet`` for this plan's Q-network (the spec, not its
         fields: the circuit is never built twice)."""
         if self.circuit is None:
-            return {"arch": "nn", "units": list(self.config.units)}
+            return {"arch": "nn", "units": list(self.config.units), "init": self.config.arch.init}
         a = self.config.arch
         return {"arch": "pqc", "circuit": self.circuit, "backend": a.backend,
                 "shots": a.shots, "gradient": a.gradient, "noise": a.noise}
@@ -103,6 +103,7 @@ def make_plan(config: Config, *, parallel_jobs: int = 1, cores: int | None = Non
     ``torch_threads=auto``.
     """
     from qdrl_torchrl.models import make_circuit, model_label
+    from qdrl_torchrl.fidelity import tokens as fidelity_tokens
     from qdrl_torchrl.models.factory import execution_variant
     from qdrl_torchrl.training.evaluation import eval_mode
     from qdrl_torchrl.training.threads import available_cores, resolve_torch_threads
@@ -122,13 +123,16 @@ def make_plan(config: Config, *, parallel_jobs: int = 1, cores: int | None = Non
     else:  # arch=pqc1 / pqc3: the registered circuit of that name
         arch, size = model_label(config.arch.name, layers=config.layers)
     a = config.arch  # finite shots, parameter shift, noise: a run name of their own ("L24-p0.001")
-    size = "-".join((size, *execution_variant(a.shots, a.gradient, a.noise)))
+    size = "-".join((size, *execution_variant(a.shots, a.gradient, a.noise),
+                     # the released code's options: a run name of their own ("256x128-keras")
+                     *fidelity_tokens(dataclasses.asdict(config))))
     threads = resolve_torch_threads(config.torch_threads, arch=config.arch.name,
                                     n_qubits=None if spec is None else spec.n_qubits,
                                     cores=available_cores() if cores is None else cores,
                                     parallel_jobs=parallel_jobs)
     return RunPlan(config=config, n_features=n_features, n_actions=n_actions, circuit=spec, arch=arch,
-                   size=size, eval_mode=eval_mode(config.env.kind, world_is_static(config.env)
-                                                  # shot noise makes the greedy policy random
-                                                  and config.arch.shots is None),
+                   size=size, eval_mode="released" if config.eval.mode == "released" else eval_mode(
+                       config.env.kind, world_is_static(config.env)
+                       # shot noise makes the greedy policy random; released resets, the starts
+                       and config.arch.shots is None and config.env.reset == "exact"),
                    torch_threads=threads)

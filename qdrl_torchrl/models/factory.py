@@ -122,6 +122,7 @@ def make_qnet(
     shots: int | None = None,
     gradient: str = "exact",
     noise: float | None = None,
+    init: str = "torch",
 ) -> tuple[QuantumValueModule, int]:
     """Build the Q-network as a ``QuantumValueModule``.
 
@@ -148,6 +149,9 @@ def make_qnet(
         noise: depolarizing probability after every gate (exact: the density matrix in the
             Pauli basis, up to 6 qubits; :class:`~qdrl_torchrl.models.noise.NoisyPQC`); None or
             0: noise-free.
+        init: the NN's initialisation, ``"torch"`` or ``"keras"`` (``models.mlp.INITS``). A PQC
+            starts as the paper says (theta ~ U(0, pi), lambda = 1, w = 1) whichever is given: the
+            released code and this package agree there.
 
     Returns:
         ``(module, n_params)``: the value module (``"observation"`` -> ``"action_value"``) and its
@@ -169,7 +173,7 @@ def make_qnet(
             raise ValueError(f"n_qubits: expected None for arch 'nn'; got {n_qubits!r}")
         if circuit is not None:
             raise ValueError(f"circuit: expected None for arch 'nn'; got {circuit!r}")
-        net = MLP(n_features, n_actions, units)  # MLP owns the units rule
+        net = MLP(n_features, n_actions, units, init=init)  # MLP owns the units and init rules
     else:
         if units is not None:
             raise ValueError(f"units: expected None for arch {arch!r} (it takes layers); got {units!r}")

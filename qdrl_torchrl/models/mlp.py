@@ -8,7 +8,12 @@ import torch
 from torch import nn
 from torchrl.modules import MLP as TorchRLMLP
 
-__all__ = ["MLP"]
+__all__ = ["INITS", "MLP"]
+
+#: ``init``: how the weights start. ``torch``: PyTorch's ``nn.Linear`` default, weights and biases
+#: U(-1/sqrt(fan_in), 1/sqrt(fan_in)); ``keras``: Keras ``Dense``'s default (the released code's),
+#: Glorot-uniform weights U(-sqrt(6/(fan_in+fan_out)), +) and zero biases.
+INITS = ("torch", "keras")
 
 
 class MLP(TorchRLMLP):
@@ -19,13 +24,14 @@ class MLP(TorchRLMLP):
 
     .. math:: |\theta| = |s| u_1 + u_1 + u_1 u_2 + u_2 + n_\text{actions} u_2 + n_\text{actions}.
 
-    PyTorch's default ``Linear`` initialisation.  Inputs of another dtype (float64, integers) are
+    Initialisation (``init``): PyTorch's ``Linear`` default, or Keras's (:data:`INITS`). Inputs of another dtype (float64, integers) are
     cast to the parameters' dtype; any number of leading batch dimensions.
 
     Args:
         n_features: ``|s|``.
         n_actions: number of Q-values.
         units: ``(u1, u2)``, two positive ints.
+        init: ``"torch"`` (default) or ``"keras"``, see :data:`INITS`.
 
     Example:
         >>> net = MLP(3, 3, (16, 8))
@@ -33,15 +39,22 @@ class MLP(TorchRLMLP):
         227
     """
 
-    def __init__(self, n_features: int, n_actions: int, units: Sequence[int] = (64, 32)):
+    def __init__(self, n_features: int, n_actions: int, units: Sequence[int] = (64, 32), init: str = "torch"):
         for name, v in (("n_features", n_features), ("n_actions", n_actions)):
             if isinstance(v, bool) or not isinstance(v, int) or v < 1:
                 raise ValueError(f"{name}: expected an int >= 1; got {v!r}")
         units = check_units(units)
+        if init not in INITS:
+            raise ValueError(f"init: expected one of {', '.join(INITS)}; got {init!r}")
         u1, u2 = units
         super().__init__(in_features=n_features, out_features=n_actions, num_cells=[u1, u2],
                          activation_class=nn.ReLU)
         self.n_features, self.n_actions, self.units = n_features, n_actions, units
+        if init == "keras":
+            with torch.no_grad():
+                for layer in (self[0], self[2], self[4]):
+                    nn.init.xavier_uniform_(layer.weight)
+                    nn.init.zeros_(layer.bias)
 
     @staticmethod
     def shape(n_features: int, n_actions: int, units: Sequence[int]) -> dict:

@@ -10,7 +10,10 @@ the policy as one batch, each of those envs takes its action, and an episode tha
 neither stepped nor evaluated again. Episode ``i`` is seeded with ``episode_seeds(seed, N)[i]``,
 ``seed`` derived from the run seed and the iteration, so an evaluation never depends on earlier
 ones and never touches the training env; each batched episode is the episode that env would play
-alone from its seed.
+alone from its seed. ``mode = "released"`` (``eval.mode=released``) is the released code's
+evaluation: the N episodes one after another on one env, which persists between evaluations and
+is seeded once, at the run's first evaluation (a world whose resets carry state over, such as
+``env.reset=released``, starts each episode where the one before left it).
 
 Returns are summed in float32, like the training env's ``episode_reward`` (TorchRL's reward
 spec), so an evaluation's return and a training episode's return agree to the bit.
@@ -36,7 +39,7 @@ from torchrl.envs import ExplorationType, set_exploration_type
 from qdrl_torchrl.training.environments import EvalEnvs
 
 DETERMINISTIC_KINDS = ("frozenlake",)
-EVAL_MODES = ("single-deterministic", "batched")
+EVAL_MODES = ("single-deterministic", "batched", "released")
 
 
 @dataclass(frozen=True)
@@ -115,6 +118,36 @@ def episode_seeds(seed: int, n: int) -> list[int]:
 
 
 @torch.no_grad()
+def eval_env_count(mode: str, n_episodes: int) -> int:
+    """How many env copies an evaluation of ``mode`` steps: one, or one per episode (``batched``)."""
+    return n_episodes if mode == "batched" else 1
+
+
+def _actor_on(eval_envs: EvalEnvs, actor):
+    """``act(running, obs)`` for :func:`play_episodes`: one batched greedy call."""
+    obs_dtype = eval_envs.envs[0].observation_space.dtype
+
+    def act(running: list[int], obs: list) -> list[int]:
+        batch = torch.from_numpy(np.stack([obs[i] for i in running]).astype(obs_dtype, copy=False))
+        td = TensorDict({"observation": batch.to(eval_envs.device)}, batch_size=[len(running)])
+        return actor(td)["action"].tolist()
+
+    return act
+
+
+@torch.no_grad()
+def run_episodes_in_turn(eval_envs: EvalEnvs, actor, *, n_episodes: int, max_steps: int, seed: int) -> Episodes:
+    """The released evaluation: ``n_episodes`` greedy episodes one after another on the one env of
+    ``eval_envs``, each from an unseeded reset; the env is seeded with ``seed`` at its first use."""
+    env = eval_envs.envs[0]
+    if not getattr(eval_envs, "seeded", False):
+        env.reset(seed=seed)
+        eval_envs.seeded = True
+    act = _actor_on(eval_envs, actor)
+    played = [play_episodes([env], [None], act, max_steps=max_steps) for _ in range(n_episodes)]
+    return Episodes(*(torch.cat([getattr(e, f) for e in played]) for f in Episodes.__dataclass_fields__))
+
+
 def run_episodes(eval_envs: EvalEnvs, actor, *, max_steps: int, seed: int) -> Episodes:
     """Play one greedy episode in each of ``eval_envs``, in lock-step; see the module docstring.
 
@@ -123,23 +156,17 @@ def run_episodes(eval_envs: EvalEnvs, actor, *, max_steps: int, seed: int) -> Ep
     start), as an env seeded by TorchRL's ``set_seed`` and then rolled out would.
     """
     envs = eval_envs.envs
-    obs_dtype = envs[0].observation_space.dtype
-
-    def act(running: list[int], obs: list) -> list[int]:
-        batch = torch.from_numpy(np.stack([obs[i] for i in running]).astype(obs_dtype, copy=False))
-        td = TensorDict({"observation": batch.to(eval_envs.device)}, batch_size=[len(running)])
-        return actor(td)["action"].tolist()
-
-    return play_episodes(envs, episode_seeds(seed, len(envs)), act, max_steps=max_steps)
+    return play_episodes(envs, episode_seeds(seed, len(envs)), _actor_on(eval_envs, actor), max_steps=max_steps)
 
 
 def play_episodes(envs: list, seeds: list[int], act, *, max_steps: int) -> Episodes:
     """One greedy episode in each env, in lock-step: env ``i`` reset with ``seeds[i]`` and then
-    once more without a seed; ``act(running, obs)`` gives the actions of the envs ``running``
+    once more without a seed (a seed None: the one unseeded reset); ``act(running, obs)`` gives the actions of the envs ``running``
     (indices) from every env's latest observation ``obs``."""
     n = len(envs)
     for env, episode_seed in zip(envs, seeds):
-        env.reset(seed=episode_seed)
+        if episode_seed is not None:
+            env.reset(seed=episode_seed)
     obs = [env.reset()[0] for env in envs]
     actions = np.full((n, max_steps), -1, dtype=np.int64)
     rewards = np.zeros((n, max_steps), dtype=np.float32)
@@ -176,15 +203,19 @@ def evaluate(eval_envs: EvalEnvs, actor, *, n_episodes: int, max_steps: int, mod
     """The paper's evaluation: mean and std of the greedy policy's total reward.
 
     ``batched`` plays ``n_episodes`` episodes, one per env of ``eval_envs`` (which must hold
-    that many); ``single-deterministic`` plays one and reports it ``n_episodes`` times.
+    that many); ``single-deterministic`` plays one and reports it ``n_episodes`` times;
+    ``released`` plays ``n_episodes`` one after another on one env (:func:`run_episodes_in_turn`).
     """
     if mode not in EVAL_MODES:
         raise ValueError(f"mode={mode!r} is not allowed; expected one of {', '.join(EVAL_MODES)}")
     n_envs = len(eval_envs.envs)
-    expected = 1 if mode == "single-deterministic" else n_episodes
+    expected = eval_env_count(mode, n_episodes)
     if n_envs != expected:
         raise ValueError(f"mode={mode!r} with n_episodes={n_episodes} plays {expected} env(s) at once; "
                          f"got eval_envs with {n_envs}")
+    if mode == "released":
+        return result_of(run_episodes_in_turn(eval_envs, actor, n_episodes=n_episodes, max_steps=max_steps, seed=seed),
+                         n_episodes=n_episodes, mode=mode)
     return result_of(run_episodes(eval_envs, actor, max_steps=max_steps, seed=seed), n_episodes=n_episodes, mode=mode)
 
 

@@ -56,7 +56,8 @@ from qdrl_torchrl.plan import RunPlan
 from qdrl_torchrl.training import checkpoint as ckpt
 from qdrl_torchrl.training.components import make_actor, make_collector, make_loss, make_optimizer, make_target_updater
 from qdrl_torchrl.training.environments import ResetSnapshot, make_eval_env, make_gym_env
-from qdrl_torchrl.training.evaluation import EvalResult, Episodes, episode_seeds, eval_seed, play_episodes, result_of
+from qdrl_torchrl.training.evaluation import (EvalResult, Episodes, episode_seeds, eval_env_count, eval_seed,
+                                              play_episodes, result_of)
 from qdrl_torchrl.training.loop import LINES_EVERY, Clock, LoopState, log_window, seed_everything, summary_of
 from qdrl_torchrl.training.schedule import epsilon_at
 from qdrl_torchrl.training.signals import Interrupted, StopRequest
@@ -456,17 +457,33 @@ def member_episodes(eval_envs: list, actor, *, max_steps: int, seeds: list[int])
         chosen = actor(TensorDict({"observation": batch}, batch_size=[n_members, n]))["action"].reshape(-1)
         return chosen[running].tolist()
 
-    seeds_all = [s for seed in seeds for s in episode_seeds(seed, n)]
+    seeds_all = [s for seed in seeds for s in episode_seeds(seed, n)] if seeds is not None else [None] * len(envs)
     episodes = play_episodes(envs, seeds_all, act, max_steps=max_steps)
     return [Episodes(*(getattr(episodes, f.name)[k * n:(k + 1) * n] for f in dataclasses.fields(Episodes)))
             for k in range(n_members)]
 
 
+def member_episodes_in_turn(eval_envs: list, actor, *, n_episodes: int, max_steps: int,
+                            seeds: list[int]) -> list[Episodes]:
+    """``evaluation.run_episodes_in_turn`` for every member (its one env, ``n_episodes`` episodes
+    one after another, the env seeded at its first use), all members stepped together."""
+    for e, seed in zip(eval_envs, seeds):
+        if not getattr(e, "seeded", False):
+            e.envs[0].reset(seed=seed)
+            e.seeded = True
+    played = [member_episodes(eval_envs, actor, max_steps=max_steps, seeds=None) for _ in range(n_episodes)]
+    return [Episodes(*(torch.cat([getattr(p[k], f.name) for p in played]) for f in dataclasses.fields(Episodes)))
+            for k in range(len(eval_envs))]
+
+
 def evaluate_members(eval_envs: list, actor, *, n_episodes: int, max_steps: int, mode: str,
                      seeds: list[int]) -> list[tuple[EvalResult, int]]:
     """Each member's greedy evaluation (``evaluation.evaluate``) and its number of greedy steps."""
-    return [(result_of(e, n_episodes=n_episodes, mode=mode), int(e.lengths.sum()))
-            for e in member_episodes(eval_envs, actor, max_steps=max_steps, seeds=seeds)]
+    if mode == "released":
+        episodes = member_episodes_in_turn(eval_envs, actor, n_episodes=n_episodes, max_steps=max_steps, seeds=seeds)
+    else:
+        episodes = member_episodes(eval_envs, actor, max_steps=max_steps, seeds=seeds)
+    return [(result_of(e, n_episodes=n_episodes, mode=mode), int(e.lengths.sum())) for e in episodes]
 
 
 def deterministic_members(eval_envs: list, actor, *, max_steps: int, seeds: list[int]) -> tuple[list[bool], list[int]]:
@@ -507,7 +524,7 @@ def train_group(plans: list[RunPlan], command: str | None = None, on_done=None, 
     group = Group(plans)
     n_members = len(plans)
     mode = first.eval_mode
-    n_eval_envs = 1 if mode == "single-deterministic" else cfg.eval.episodes
+    n_eval_envs = eval_env_count(mode, cfg.eval.episodes)
     eval_envs = [make_eval_env(world.kind, world.gym_id, n_envs=n_eval_envs, max_episode_steps=max_steps,
                                progress_margin=world.progress_margin, device=cfg.device) for _ in plans]
     paths = [Path(plan.run_dir) / CHECKPOINT for plan in plans]

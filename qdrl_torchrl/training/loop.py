@@ -37,7 +37,7 @@ from qdrl_torchrl.training.components import (
 )
 from qdrl_torchrl.training.environments import make_env, make_eval_env, snapshot_wrapper
 from qdrl_torchrl.plan import RunPlan, world_is_static  # noqa: F401  (world_is_static: also imported from here)
-from qdrl_torchrl.training.evaluation import check_deterministic, eval_seed, evaluate
+from qdrl_torchrl.training.evaluation import check_deterministic, eval_env_count, eval_seed, evaluate
 from qdrl_torchrl.rundir import CHECKPOINT, ScalarLogger, add_to_meta, record_resume, remove_empty_dirs, truncate_scalars
 from qdrl_torchrl.training.schedule import epsilon_at
 from qdrl_torchrl.training.signals import Interrupted, StopRequest
@@ -147,7 +147,7 @@ def train(plan: RunPlan, command: str | None = None) -> dict:
                    progress_margin=world.progress_margin, device=cfg.device)
     mode = plan.eval_mode
     eval_env = make_eval_env(world.kind, world.gym_id,
-                             n_envs=1 if mode == "single-deterministic" else cfg.eval.episodes,
+                             n_envs=eval_env_count(mode, cfg.eval.episodes),
                              max_episode_steps=max_steps, progress_margin=world.progress_margin,
                              device=cfg.device)
     agent = build_agent(plan, env)

@@ -1,0 +1,87 @@
+"""Where this package's agent and worlds differ from the released code, each an option.
+
+The paper's numbers come from its authors' released implementation (TF-Agents and their own
+pybullet worlds). This package follows the paper and the physics as described; where the release
+does something else, the released behaviour is an option here, off by default, and
+``+fidelity=released`` (``conf/fidelity/released.yaml``) turns on all of them:
+
+==================  ===========  ============  ==========================================================
+key                 ours         released      what the released value reproduces
+==================  ===========  ============  ==========================================================
+``arch.init``       ``torch``    ``keras``     the NN's start: Keras ``Dense`` (Glorot-uniform weights,
+                                               zero biases) instead of PyTorch ``Linear``'s
+``env.robot``       ``lean``     ``released``  the released URDF's collision body (plates reaching
+                                               0.23 m from the centre) and wheel radii (0.0352 and
+                                               0.0350 m: the robot drifts right)
+``env.cylinders``   ``cylinder``  ``sphere``   cylinders that collide as spheres of their radius,
+                                               centred at half their height
+``env.reset``       ``exact``    ``released``  resets that move the base back without stopping it or
+                                               its wheels: each start differs a little
+``eval.mode``       ``auto``     ``released``  10 greedy episodes one after another on one
+                                               evaluation env that persists between evaluations
+==================  ===========  ============  ==========================================================
+
+A run with any released value carries it in its run name and analysis label (:func:`tokens`),
+so that it never shares a run directory or a table row with the default runs.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+
+__all__ = ["OPTIONS", "PRESET_TOKEN", "tokens", "option_values"]
+
+#: key -> (ours, released), the allowed values of each option in that order.
+OPTIONS: dict[str, tuple[str, str]] = {
+    "arch.init": ("torch", "keras"),
+    "env.robot": ("lean", "released"),
+    "env.cylinders": ("cylinder", "sphere"),
+    "env.reset": ("exact", "released"),
+    "eval.mode": ("auto", "released"),
+}
+#: run-name token of each released value
+_TOKENS = {"arch.init": "keras", "env.robot": "robot-released", "env.cylinders": "sphere",
+           "env.reset": "reset-released", "eval.mode": "eval-released"}
+#: the one token of a run with every option that applies to it at the released value
+PRESET_TOKEN = "fidelity-released"
+
+
+def _get(config: Mapping, key: str):
+    node = config
+    for part in key.split("."):
+        if not isinstance(node, Mapping):
+            return None
+        node = node.get(part)
+    return node
+
+
+def option_values(config: Mapping) -> dict[str, str]:
+    """Each option's value in a run's config (a plain dict; a key it lacks: ours)."""
+    return {key: (_get(config, key) if _get(config, key) is not None else ours)
+            for key, (ours, _) in OPTIONS.items()}
+
+
+def applies(key: str, config: Mapping) -> bool:
+    """``arch.init`` is the NN's; the ``env.*`` options are the Turtlebot worlds'."""
+    if key == "arch.init":
+        return _get(config, "arch.name") == "nn"
+    if key.startswith("env."):
+        return _get(config, "env.kind") in ("turtlebot", None)
+    return True
+
+
+def tokens(config: Mapping) -> tuple[str, ...]:
+    """The run-name tokens of the released values in ``config`` (none for the defaults).
+
+    Example:
+        >>> tokens({"arch": {"name": "nn", "init": "keras"}, "env": {"kind": "turtlebot"}})
+        ('keras',)
+        >>> tokens({"arch": {"name": "nn", "init": "keras"}, "env": {"kind": "turtlebot", "robot": "released",
+        ...         "cylinders": "sphere", "reset": "released"}, "eval": {"mode": "released"}})
+        ('fidelity-released',)
+    """
+    values = option_values(config)
+    released = [key for key, (_, rel) in OPTIONS.items() if values[key] == rel and applies(key, config)]
+    if released and len(released) == sum(applies(key, config) for key in OPTIONS):
+        return (PRESET_TOKEN,)
+    return tuple(_TOKENS[key] for key in released)
