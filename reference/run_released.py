@@ -174,6 +174,7 @@ class Scalars:
             path.parent.mkdir(parents=True, exist_ok=True)
             f = self._files[name] = open(path, "w")
         f.write(f"{int(step)},{float(value)!r}\n")
+        f.flush()  # a run stopped midway keeps its curves
 
     def close(self) -> None:
         for f in self._files.values():
@@ -217,7 +218,10 @@ def our_config(world: str, arch: str, size: str, seed: int, config: dict, switch
         "seed": seed,
         "max_iterations": config["N_ITERATIONS"],
         "init_random_frames": config["INITIAL_COLLECT"],
-        "reference": {"code": "released", "switches": dict(switches), "release_config": config},
+        "reference": {"code": "released", "switches": dict(switches),
+                      # the switches away from the release, which make the run a configuration of its own
+                      "switched": {k: v for k, v in switches.items() if v != SWITCHES[k][0]},
+                      "release_config": config},
     }
 
 
