@@ -195,6 +195,14 @@ def git_commit(repo: Path) -> str | None:
         return None
 
 
+def git_dirty(repo: Path) -> bool | None:
+    try:
+        return bool(subprocess.run(["git", "-C", str(repo), "status", "--porcelain", "--", "."], capture_output=True,
+                                   text=True, check=True).stdout.strip())
+    except (OSError, subprocess.CalledProcessError):
+        return None
+
+
 def cpu_model() -> str:
     try:
         for line in Path("/proc/cpuinfo").read_text().splitlines():
@@ -265,7 +273,7 @@ def train_one(args) -> int:
         "seed": args.seed, "run_name": run_dir.name, "command": shlex.join(sys.orig_argv),
         "started": datetime.now(timezone.utc).isoformat(timespec="seconds"), "host": platform.node(),
         "cpu": {"model": cpu_model()},
-        "code": {"implementation": "released",
+        "code": {"implementation": "released", "runner": git_commit(HERE), "runner_dirty": git_dirty(HERE),
                  "qdrl-turtlebot-eval": git_commit(args.released_eval),
                  "qdrl-turtlebot-env": git_commit(args.released_env)},
         "versions": {"python": platform.python_version(), "tensorflow": tf.__version__,
@@ -330,6 +338,11 @@ def train_one(args) -> int:
     t0_wall, t0_cpu = time.perf_counter(), time.process_time()
     result = {"best": -math.inf, "best_at": 0, "best_goals": 0.0, "last": None}
 
+    # The greedy policy in graph mode (tf.function): the same argmax of the same network, several
+    # times faster than eager calls. Only the greedy one: the collect policy reads epsilon from a
+    # Python object, which a traced graph would freeze at its first value.
+    greedy_action = common.function(agent.policy.action)
+
     def evaluate(step: int) -> float:
         """The release's compute_avg_reward (10 greedy episodes on one persistent env), recorded
         per episode."""
@@ -338,7 +351,7 @@ def train_one(args) -> int:
             time_step = eval_env.reset()
             ep_reward, n = 0.0, 0
             while not time_step.is_last():
-                time_step = eval_env.step(agent.policy.action(time_step).action)
+                time_step = eval_env.step(greedy_action(time_step).action)
                 ep_reward += float(time_step.reward.numpy()[0])
                 n += 1
             goals += float(time_step.reward.numpy()[0]) == GOAL_REWARD
