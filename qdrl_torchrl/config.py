@@ -48,6 +48,7 @@ class EnvConfig:
     robot: str = "lean"                       # lean | released (its collision body and wheel radii)
     cylinders: str = "cylinder"               # cylinder | sphere (the released collision shape)
     reset: str = "exact"                      # exact | released (the base moved back, still moving)
+    physics: str = "auto"                     # auto (the robot's own) | fast | released (pybullet's defaults)
 
 
 @dataclass
@@ -576,7 +577,7 @@ def _check_fidelity(c: Config) -> None:
     from qdrl_torchrl.fidelity import OPTIONS
 
     if c.env.kind != "turtlebot":
-        for key in ("env.robot", "env.cylinders", "env.reset"):
+        for key in ("env.robot", "env.cylinders", "env.reset", "env.physics"):
             value = getattr(c.env, key.split(".")[1])
             if value != OPTIONS[key][0]:
                 raise ConfigError(f"{key}={value} is not allowed with env={c.env.name}; expected "

@@ -84,7 +84,7 @@ def greedy_episode(actor, env, seed: int, max_steps: int, frames: bool = False):
 def main(argv: list[str] | None = None) -> dict:
     args = parse_args(argv)
     from qdrl_torchrl.trained import load_agent
-    from qdrl_torchrl.training.environments import make_eval_env, make_gym_env
+    from qdrl_torchrl.training.environments import make_eval_env, make_gym_env, world_options
     from qdrl_torchrl.training.evaluation import eval_env_count, evaluate
 
     run_dir = args.run_dir
@@ -102,7 +102,7 @@ def main(argv: list[str] | None = None) -> dict:
     episodes = args.episodes or cfg.eval.episodes
     mode = plan.eval_mode
     eval_env = make_eval_env(world.kind, world.gym_id, n_envs=eval_env_count(mode, episodes),
-                             max_episode_steps=world.max_episode_steps, progress_margin=world.progress_margin)
+                             max_episode_steps=world.max_episode_steps, **world_options(world))
     result = evaluate(eval_env, agent.actor, n_episodes=episodes, max_steps=world.max_episode_steps, mode=mode,
                       seed=args.seed)
     eval_env.close()
@@ -113,7 +113,7 @@ def main(argv: list[str] | None = None) -> dict:
 
         animate = args.out.suffix.lower() == ".gif"
         gym_env = make_gym_env(world.kind, world.gym_id, max_episode_steps=world.max_episode_steps,
-                               progress_margin=world.progress_margin, render_mode="rgb_array" if animate else None)
+                               **world_options(world), render_mode="rgb_array" if animate else None)
         try:
             actions, images = greedy_episode(agent.actor, gym_env, args.seed, world.max_episode_steps,
                                              frames=animate)

@@ -31,17 +31,18 @@ from collections.abc import Mapping
 
 __all__ = ["OPTIONS", "PRESET_TOKEN", "tokens", "option_values"]
 
-#: key -> (ours, released), the allowed values of each option in that order.
-OPTIONS: dict[str, tuple[str, str]] = {
+#: key -> the allowed values: ours (the default), the released code's, then any others.
+OPTIONS: dict[str, tuple[str, ...]] = {
     "arch.init": ("torch", "keras"),
     "env.robot": ("lean", "released"),
     "env.cylinders": ("cylinder", "sphere"),
     "env.reset": ("exact", "released"),
+    "env.physics": ("auto", "released", "fast"),
     "eval.mode": ("auto", "released"),
 }
 #: run-name token of each released value
 _TOKENS = {"arch.init": "keras", "env.robot": "robot-released", "env.cylinders": "sphere",
-           "env.reset": "reset-released", "eval.mode": "eval-released"}
+           "env.reset": "reset-released", "env.physics": "physics-released", "eval.mode": "eval-released"}
 #: the one token of a run with every option that applies to it at the released value
 PRESET_TOKEN = "fidelity-released"
 
@@ -57,8 +58,8 @@ def _get(config: Mapping, key: str):
 
 def option_values(config: Mapping) -> dict[str, str]:
     """Each option's value in a run's config (a plain dict; a key it lacks: ours)."""
-    return {key: (_get(config, key) if _get(config, key) is not None else ours)
-            for key, (ours, _) in OPTIONS.items()}
+    return {key: (_get(config, key) if _get(config, key) is not None else values[0])
+            for key, values in OPTIONS.items()}
 
 
 def applies(key: str, config: Mapping) -> bool:
@@ -81,7 +82,14 @@ def tokens(config: Mapping) -> tuple[str, ...]:
         ('fidelity-released',)
     """
     values = option_values(config)
-    released = [key for key, (_, rel) in OPTIONS.items() if values[key] == rel and applies(key, config)]
+    # physics: what the run simulates with, "auto" resolved by the robot
+    own = "released" if values["env.robot"] == "released" else "fast"
+    physics = own if values["env.physics"] == "auto" else values["env.physics"]
+    released = [key for key, allowed in OPTIONS.items() if applies(key, config)
+                and (physics == "released" if key == "env.physics" else values[key] == allowed[1])]
     if released and len(released) == sum(applies(key, config) for key in OPTIONS):
         return (PRESET_TOKEN,)
-    return tuple(_TOKENS[key] for key in released)
+    out = [_TOKENS[key] for key in released if not (key == "env.physics" and own == "released")]
+    if physics != own:  # a robot simulated with the other one's physics
+        out.append(f"physics-{physics}")
+    return tuple(dict.fromkeys(out))

@@ -86,10 +86,10 @@ def world_is_static(env: EnvConfig) -> bool:
 
 def probe_env(env: EnvConfig) -> tuple[int, int]:
     """``(n_features, n_actions)`` of the world, from one env's spaces (the network's shape)."""
-    from qdrl_torchrl.training.environments import make_gym_env
+    from qdrl_torchrl.training.environments import make_gym_env, world_options
 
     gym_env = make_gym_env(env.kind, env.gym_id, max_episode_steps=env.max_episode_steps,
-                           progress_margin=env.progress_margin)
+                           **world_options(env))
     try:
         return int(gym_env.observation_space.shape[-1]), int(gym_env.action_space.n)
     finally:

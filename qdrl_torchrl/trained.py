@@ -83,7 +83,7 @@ def load_agent(run_dir: Path):
     from qdrl_torchrl.plan import make_plan
     from qdrl_torchrl.quiet import quiet_torchrl
     from qdrl_torchrl.training.checkpoint import load_checked, trained_on_of
-    from qdrl_torchrl.training.environments import make_env
+    from qdrl_torchrl.training.environments import make_env, world_options
     from qdrl_torchrl.training.loop import build_agent
 
     quiet_torchrl()
@@ -98,7 +98,7 @@ def load_agent(run_dir: Path):
         raise ConfigError(f"{rd.config_path}: {exc}") from None
     world = config.env
     env = make_env(world.kind, world.gym_id, max_episode_steps=world.max_episode_steps,
-                   progress_margin=world.progress_margin)
+                   **world_options(world))
     try:
         agent = build_agent(plan, env)
         load_checked(rd.checkpoint_path, agent.loss_module, trained_on=trained_on_of(rd.path, env))

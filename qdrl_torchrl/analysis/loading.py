@@ -242,6 +242,19 @@ def _execution_variant(arch_cfg: dict) -> tuple[str, ...]:
                              number(arch_cfg.get("noise")))
 
 
+def _code_variant(config: dict) -> tuple[str, ...]:
+    """A run of the released code (``reference/run_released.py``: ``released`` and its switches)
+    or of this package with the released code's options (``qdrl_torchrl.fidelity.tokens``): the
+    tokens that make it a configuration of its own."""
+    from qdrl_torchrl.fidelity import tokens
+
+    reference = config.get("reference")
+    if isinstance(reference, dict) and reference.get("code") == "released":
+        switched = reference.get("switched") if isinstance(reference.get("switched"), dict) else {}
+        return ("released", *(f"{k}={v}" for k, v in sorted(switched.items())))
+    return tokens(config)
+
+
 def size_label(arch: str | None, layers: Any = None, units: Any = None, size: str | None = None) -> str:
     """The paper's label of a configuration: NN ``"(16;8)"``, PQC ``"L=36"``.
 
@@ -460,7 +473,8 @@ def _load_run(run_dir: Path, root: Path):
         "arch_label": arch_label(arch),
         "size": size,
         # a circuit executed with shots or noise is a configuration of its own ("L=24 p0.001")
-        "size_label": " ".join((size_label(arch, layers, units, size), *_execution_variant(arch_cfg))),
+        "size_label": " ".join((size_label(arch, layers, units, size), *_execution_variant(arch_cfg),
+                                *_code_variant(c.raw))),
         "layers": _num(layers),
         "units": tuple(int(u) for u in units) if units is not None else None,
         "params": _num(_first(s.params, m.params)),  # meta: runs still going

@@ -19,10 +19,14 @@ from gymnasium import spaces
 from gymnasium.utils import EzPickle
 
 from qdrl_torchrl.envs.lidar import Lidar
-from qdrl_torchrl.envs.robot import WHEEL_VELOCITIES, Turtlebot
-from qdrl_torchrl.envs.scene import PhysicsSettings, Scene
+from qdrl_torchrl.envs.robot import ROBOTS, WHEEL_VELOCITIES, Turtlebot, check_model
+from qdrl_torchrl.envs.scene import PHYSICS, PhysicsSettings, Scene
 from qdrl_torchrl.envs.task import EVENT_NONE, NavigationTask
 from qdrl_torchrl.envs.worlds import GOAL_RADIUS, World, get_world
+
+
+#: ``reset``: exact (the settled start restored bit for bit) or released (see "Starting State").
+RESETS = ("exact", "released")
 
 
 class TurtlebotNavEnv(gym.Env, EzPickle):
@@ -89,7 +93,10 @@ class TurtlebotNavEnv(gym.Env, EzPickle):
 
     `reset` restores the robot at the start pose, at rest, after 50 settling steps with the
     motors stopped (a pybullet snapshot of exactly that state, taken at construction, so every
-    reset is bit-identical). In the dynamic world the goal is drawn uniformly from the four
+    reset is bit-identical). With `reset="released"` it does what the released code does
+    instead: stops the motors, moves the base back to the start pose without stopping it or its
+    wheels, and runs the 50 settling steps, so every start differs a little from the one before
+    (by the velocity the robot carried when its episode ended). In the dynamic world the goal is drawn uniformly from the four
     corners with the env's own `np_random`.
 
     **Moving obstacles across resets.** The moving cylinders keep moving across episodes
@@ -126,7 +133,15 @@ class TurtlebotNavEnv(gym.Env, EzPickle):
     * `render_mode`: None or "rgb_array" (a top-down TinyRenderer image, works headless).
     * `progress_margin`: distance decrease (m) that earns the progress reward (0.1; the paper's
       formula is 0.0).
-    * `physics`: :class:`~qdrl_torchrl.envs.scene.PhysicsSettings` (solver iterations etc.).
+    * `physics`: :class:`~qdrl_torchrl.envs.scene.PhysicsSettings` (solver iterations etc.), or
+      the name of a preset, "fast" or "released" (`qdrl_torchrl.envs.scene.PHYSICS`); None: the
+      robot's own ("fast" for the lean robot, "released" for the released one).
+    * `robot`: "lean" (the default) or "released": the released URDF's collision body (plates
+      reaching 0.23 m from the centre) and wheel radii (0.0352 and 0.0350 m: the robot drifts
+      right); `qdrl_torchrl.envs.robot.ROBOTS`.
+    * `cylinders`: "cylinder" (the default) or "sphere": cylinders collide as the released code
+      built them, spheres of their radius centred at half their height.
+    * `reset`: "exact" (the default) or "released" (see "Starting State").
     * `gui`: open the pybullet GUI instead of DIRECT mode (for looking, not for training).
 
     ## Physics and speed
@@ -140,7 +155,8 @@ class TurtlebotNavEnv(gym.Env, EzPickle):
 
     ## Version History
 
-    * v0: initial version (this package): the paper's four worlds on a lean 5-link Turtlebot 2.
+    * v0: initial version (this package): the paper's four worlds on a lean 5-link Turtlebot 2;
+      the released code's robot, cylinders and resets as options (`robot`, `cylinders`, `reset`).
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 2}
@@ -150,14 +166,27 @@ class TurtlebotNavEnv(gym.Env, EzPickle):
         world: str | World = "3x3",
         render_mode: str | None = None,
         progress_margin: float = 0.1,
-        physics: PhysicsSettings | None = None,
+        physics: PhysicsSettings | str | None = None,
         gui: bool = False,
         render_width: int = 480,
+        robot: str = "lean",
+        cylinders: str = "cylinder",
+        reset: str = "exact",
     ):
         EzPickle.__init__(
-            self, world, render_mode, progress_margin, physics, gui, render_width
+            self, world, render_mode, progress_margin, physics, gui, render_width, robot, cylinders, reset
         )
         self.world = get_world(world)
+        check_model(robot)
+        if reset not in RESETS:
+            raise ValueError(f"reset: expected one of {', '.join(RESETS)}; got {reset!r}")
+        self.reset_mode = reset
+        if physics is None:
+            physics = ROBOTS[robot][2]
+        if isinstance(physics, str):
+            if physics not in PHYSICS:
+                raise ValueError(f"physics: expected a PhysicsSettings or one of {', '.join(PHYSICS)}; got {physics!r}")
+            physics = PHYSICS[physics]
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(
                 f"unknown render_mode {render_mode!r}; expected None or one of "
@@ -169,8 +198,8 @@ class TurtlebotNavEnv(gym.Env, EzPickle):
 
         self._client = -1
         self._client = p.connect(p.GUI if gui else p.DIRECT)
-        self.scene = Scene(self._client, self.world, physics)
-        self.robot = Turtlebot(self._client, self.world.start)
+        self.scene = Scene(self._client, self.world, physics, footprint_radius=ROBOTS[robot][1], cylinders=cylinders)
+        self.robot = Turtlebot(self._client, self.world.start, model=robot)
         # Only wheels and casters touch the floor; the base cylinder never tests against it.
         self.scene.exclude_from_floor(self.robot.body, -1)
         self.lidar = Lidar(self._client) if self.world.lidar else None
@@ -207,8 +236,13 @@ class TurtlebotNavEnv(gym.Env, EzPickle):
         super().reset(seed=seed)
         self._check_open()
         c = self._client
-        p.restoreState(self._settled_state, physicsClientId=c)
-        self.robot.stop()
+        if self.reset_mode == "exact":
+            p.restoreState(self._settled_state, physicsClientId=c)
+            self.robot.stop()
+        else:  # the released reset: the base moved back still moving, then the settling steps
+            self.robot.stop()
+            self.robot.move_to(self.world.start)
+            self.scene.step_physics()
         if seed is not None:
             self.scene.moving.reset()
         self.scene.place_moving()
@@ -298,15 +332,24 @@ class TurtlebotNavEnv(gym.Env, EzPickle):
         return float(origin[0]), float(origin[1]), float(yaw)
 
     def get_extra_state(self):
-        """What an unseeded ``reset()`` depends on besides ``np_random``: the moving obstacles.
+        """What an unseeded ``reset()`` depends on besides ``np_random``: the moving obstacles and,
+        with ``reset="released"``, the robot's velocities that the reset carries over.
 
         Used by training checkpoints (``qdrl_torchrl.training.environments.ResetSnapshot``).
+        Bullet's contact cache is not part of it, so a released reset restored from it starts
+        the same episode to within the solver's warm start, not bit for bit.
         """
-        return self.scene.moving.get_state()
+        if self.reset_mode == "exact":
+            return self.scene.moving.get_state()
+        return {"moving": self.scene.moving.get_state(), "motion": self.robot.motion_state()}
 
     def set_extra_state(self, state) -> None:
         """Restore :meth:`get_extra_state`'s value (takes effect at the next ``reset()``)."""
-        self.scene.moving.set_state(state)
+        if self.reset_mode == "exact":
+            self.scene.moving.set_state(state)
+            return
+        self.scene.moving.set_state(state["moving"])
+        self.robot.set_motion_state(state["motion"])
 
     def _observation(self, origin: np.ndarray, rot: np.ndarray, yaw: float) -> np.ndarray:
         x, y = origin[0], origin[1]

@@ -37,6 +37,9 @@ import numpy as np
 import pybullet as p
 
 from qdrl_torchrl.envs.robot import BASE_RADIUS
+#: ``env.cylinders``: a cylinder obstacle's collision shape, the true cylinder or the released
+#: code's sphere of the cylinder's radius centred at half its height.
+CYLINDER_SHAPES = ("cylinder", "sphere")
 from qdrl_torchrl.envs.worlds import GOAL_RADIUS, HEIGHT, World
 
 _FLOOR_RGBA = (0.93, 0.93, 0.90, 1.0)
@@ -79,6 +82,19 @@ class PhysicsSettings:
     @property
     def action_duration(self) -> float:
         return self.time_step * self.steps_per_action
+
+
+#: ``env.physics``: ``fast``, this package's settings (the defaults above); ``released``, the
+#: released code's, which are pybullet's defaults (50 solver iterations, cone friction, floor
+#: friction 1.0, contact breaking threshold 0.02 m). The released collision test (a contact point
+#: between robot and obstacle after the action's steps) fires when they touch, as ours does: with
+#: the released robot, a uniformly random policy ends as many episodes in 6,000 actions in both
+#: (docs/ENVIRONMENTS.md, "The released world").
+PHYSICS: dict[str, PhysicsSettings] = {
+    "fast": PhysicsSettings(),
+    "released": PhysicsSettings(solver_iterations=50, cone_friction=True, floor_friction=1.0,
+                                contact_breaking_threshold=0.02),
+}
 
 
 class MovingObstacles:
@@ -130,9 +146,16 @@ class MovingObstacles:
 
 
 class Scene:
-    """A world built into pybullet client ``client`` (which the caller connected)."""
+    """A world built into pybullet client ``client`` (which the caller connected).
 
-    def __init__(self, client: int, world: World, settings: PhysicsSettings | None = None):
+    ``footprint_radius``: the robot's (m), within which of an obstacle's footprint the collision
+    test asks pybullet; ``cylinders``: a cylinder's collision shape (:data:`CYLINDER_SHAPES`)."""
+
+    def __init__(self, client: int, world: World, settings: PhysicsSettings | None = None, *,
+                 footprint_radius: float = BASE_RADIUS, cylinders: str = "cylinder"):
+        if cylinders not in CYLINDER_SHAPES:
+            raise ValueError(f"cylinders: expected one of {', '.join(CYLINDER_SHAPES)}; got {cylinders!r}")
+        self.cylinders = cylinders
         self.client = client
         self.world = world
         self.settings = settings or PhysicsSettings()
@@ -193,7 +216,7 @@ class Scene:
             physicsClientId=c,
         )
         #: robot footprint radius + slack within which a body gets an exact distance query
-        self._near = BASE_RADIUS + 0.05
+        self._near = float(footprint_radius) + 0.05
 
     # -- building ---------------------------------------------------------------------------
     def _box(self, x, y, hx, hy, rgba) -> int:
@@ -209,9 +232,11 @@ class Scene:
 
     def _cylinder(self, x, y, r, rgba) -> int:
         c = self.client
+        shape = (p.createCollisionShape(p.GEOM_CYLINDER, radius=r, height=HEIGHT, physicsClientId=c)
+                 if self.cylinders == "cylinder" else p.createCollisionShape(p.GEOM_SPHERE, radius=r, physicsClientId=c))
         return p.createMultiBody(
             0.0,
-            p.createCollisionShape(p.GEOM_CYLINDER, radius=r, height=HEIGHT, physicsClientId=c),
+            shape,
             p.createVisualShape(
                 p.GEOM_CYLINDER, radius=r, length=HEIGHT, rgbaColor=rgba, physicsClientId=c
             ),
@@ -251,7 +276,7 @@ class Scene:
         )
 
     def nearby_bodies(self, x: float, y: float) -> list[int]:
-        """Bodies whose footprint comes within ``BASE_RADIUS + 5 cm`` of ``(x, y)``."""
+        """Bodies whose footprint comes within the robot's footprint radius + 5 cm of ``(x, y)``."""
         near = []
         g = self._box_geom
         dx = np.maximum(np.abs(g[:, 0] - x) - g[:, 2], 0.0)

@@ -15,7 +15,7 @@ from qdrl_torchrl.models.circuits import (
     get_circuit,
     readout_qubits,
 )
-from qdrl_torchrl.models.mlp import MLP
+from qdrl_torchrl.models.mlp import INITS, MLP
 from qdrl_torchrl.models.pqc import BACKENDS, ReuploadingPQC
 from qdrl_torchrl.models.value_module import QuantumValueModule
 
@@ -164,6 +164,8 @@ def make_qnet(
     """
     if arch not in arch_names():
         raise ValueError(f"arch: expected one of {arch_names()}; got {arch!r}")
+    if init not in INITS:
+        raise ValueError(f"init: expected one of {', '.join(INITS)}; got {init!r}")
     if backend not in BACKENDS:
         raise ValueError(f"backend: expected one of {BACKENDS}; got {backend!r}")
     if arch == "nn":

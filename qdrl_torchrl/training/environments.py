@@ -78,14 +78,22 @@ class ResetSnapshot(gym.Wrapper):
         return self.env.step(action)
 
 
-def make_gym_env(kind: str, gym_id: str, *, max_episode_steps: int,
-                 progress_margin: float = 0.1, render_mode: str | None = None) -> gym.Env:
-    """Build one gymnasium env of the given kind (see ``conf/env/*.yaml``)."""
+def world_options(world) -> dict:
+    """The keyword arguments of a Turtlebot world that an ``EnvConfig`` sets: the reward's
+    ``progress_margin`` and the released code's ``robot``, ``cylinders``, ``reset`` and
+    ``physics`` (``auto``: None, the robot's own)."""
+    return {"progress_margin": world.progress_margin, "robot": world.robot, "cylinders": world.cylinders,
+            "reset": world.reset, "physics": None if world.physics == "auto" else world.physics}
+
+
+def make_gym_env(kind: str, gym_id: str, *, max_episode_steps: int, render_mode: str | None = None,
+                 **turtlebot) -> gym.Env:
+    """Build one gymnasium env of the given kind (see ``conf/env/*.yaml``); ``turtlebot``: the
+    Turtlebot worlds' keyword arguments (:func:`world_options`), unused by the other kinds."""
     if kind == "turtlebot":
         import qdrl_torchrl  # noqa: F401  (registers the Turtlebot ids)
 
-        return gym.make(gym_id, max_episode_steps=max_episode_steps,
-                        progress_margin=progress_margin, render_mode=render_mode)
+        return gym.make(gym_id, max_episode_steps=max_episode_steps, render_mode=render_mode, **turtlebot)
     if kind == "frozenlake":
         return make_frozenlake(max_episode_steps, render_mode=render_mode)
     if kind == "cartpole":
@@ -96,16 +104,15 @@ def make_gym_env(kind: str, gym_id: str, *, max_episode_steps: int,
     raise ValueError(f"unknown env kind {kind!r}; expected one of {', '.join(ENV_KINDS)}")
 
 
-def make_env(kind: str, gym_id: str, *, max_episode_steps: int, progress_margin: float = 0.1,
-             device: str = "cpu") -> TransformedEnv:
+def make_env(kind: str, gym_id: str, *, max_episode_steps: int, device: str = "cpu",
+             **turtlebot) -> TransformedEnv:
     """The training env: the gymnasium env in TorchRL's GymWrapper, plus the episode return.
 
     Actions are categorical integers (0..n-1); ``("next", "episode_reward")`` carries the
     running return that the training loop logs when an episode ends. ``snapshot_wrapper(env)``
     is the env's :class:`ResetSnapshot`, kept from when it was built.
     """
-    gym_env = make_gym_env(kind, gym_id, max_episode_steps=max_episode_steps,
-                           progress_margin=progress_margin)
+    gym_env = make_gym_env(kind, gym_id, max_episode_steps=max_episode_steps, **turtlebot)
     snapshot = ResetSnapshot(gym_env)
     env = TransformedEnv(GymWrapper(snapshot, categorical_action_encoding=True, device=device),
                          RewardSum())
@@ -138,11 +145,10 @@ class EvalEnvs:
             env.close()
 
 
-def make_eval_env(kind: str, gym_id: str, *, n_envs: int, max_episode_steps: int,
-                  progress_margin: float = 0.1, device: str = "cpu") -> EvalEnvs:
+def make_eval_env(kind: str, gym_id: str, *, n_envs: int, max_episode_steps: int, device: str = "cpu",
+                  **turtlebot) -> EvalEnvs:
     """``n_envs`` copies of the env for lock-step evaluation (one batched policy call per step)."""
     if not (isinstance(n_envs, int) and n_envs >= 1):
         raise ValueError(f"n_envs={n_envs!r} is not allowed; expected an integer >= 1")
-    envs = [make_gym_env(kind, gym_id, max_episode_steps=max_episode_steps,
-                         progress_margin=progress_margin) for _ in range(n_envs)]
+    envs = [make_gym_env(kind, gym_id, max_episode_steps=max_episode_steps, **turtlebot) for _ in range(n_envs)]
     return EvalEnvs(envs, torch.device(device))

@@ -55,7 +55,7 @@ from qdrl_torchrl.models.value_module import QuantumValueModule
 from qdrl_torchrl.plan import RunPlan
 from qdrl_torchrl.training import checkpoint as ckpt
 from qdrl_torchrl.training.components import make_actor, make_collector, make_loss, make_optimizer, make_target_updater
-from qdrl_torchrl.training.environments import ResetSnapshot, make_eval_env, make_gym_env
+from qdrl_torchrl.training.environments import ResetSnapshot, make_eval_env, make_gym_env, world_options
 from qdrl_torchrl.training.evaluation import (EvalResult, Episodes, episode_seeds, eval_env_count, eval_seed,
                                               play_episodes, result_of)
 from qdrl_torchrl.training.loop import LINES_EVERY, Clock, LoopState, log_window, seed_everything, summary_of
@@ -357,7 +357,7 @@ class Group:
         for plan in plans:  # each member as its single run builds it, in the same order of draws
             seed_everything(plan.seed)
             gym_envs.append(make_gym_env(world.kind, world.gym_id, max_episode_steps=world.max_episode_steps,
-                                         progress_margin=world.progress_margin))
+                                         **world_options(world)))
             net, self.n_params = make_qnet(n_features=first.n_features, n_actions=first.n_actions,
                                            **plan.qnet_arguments())
             nets.append(net)
@@ -526,7 +526,7 @@ def train_group(plans: list[RunPlan], command: str | None = None, on_done=None, 
     mode = first.eval_mode
     n_eval_envs = eval_env_count(mode, cfg.eval.episodes)
     eval_envs = [make_eval_env(world.kind, world.gym_id, n_envs=n_eval_envs, max_episode_steps=max_steps,
-                               progress_margin=world.progress_margin, device=cfg.device) for _ in plans]
+                               **world_options(world), device=cfg.device) for _ in plans]
     paths = [Path(plan.run_dir) / CHECKPOINT for plan in plans]
     have = [p.is_file() for p in paths]
     if any(have) and not all(have):

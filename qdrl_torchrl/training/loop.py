@@ -35,7 +35,7 @@ from qdrl_torchrl.training.components import (
     make_replay_buffer,
     make_target_updater,
 )
-from qdrl_torchrl.training.environments import make_env, make_eval_env, snapshot_wrapper
+from qdrl_torchrl.training.environments import make_env, make_eval_env, snapshot_wrapper, world_options
 from qdrl_torchrl.plan import RunPlan, world_is_static  # noqa: F401  (world_is_static: also imported from here)
 from qdrl_torchrl.training.evaluation import check_deterministic, eval_env_count, eval_seed, evaluate
 from qdrl_torchrl.rundir import CHECKPOINT, ScalarLogger, add_to_meta, record_resume, remove_empty_dirs, truncate_scalars
@@ -144,11 +144,11 @@ def train(plan: RunPlan, command: str | None = None) -> dict:
     seed_everything(cfg.seed)
 
     env = make_env(world.kind, world.gym_id, max_episode_steps=max_steps,
-                   progress_margin=world.progress_margin, device=cfg.device)
+                   **world_options(world), device=cfg.device)
     mode = plan.eval_mode
     eval_env = make_eval_env(world.kind, world.gym_id,
                              n_envs=eval_env_count(mode, cfg.eval.episodes),
-                             max_episode_steps=max_steps, progress_margin=world.progress_margin,
+                             max_episode_steps=max_steps, **world_options(world),
                              device=cfg.device)
     agent = build_agent(plan, env)
     add_to_meta(run_dir, params=agent.n_params)
