@@ -431,6 +431,7 @@ def train_one(args) -> int:
         "arch": args.arch, "env": args.world, "seed": args.seed, "size": args.size,
         "layers": int(args.size[1:]) if config["TYPE"] == "quantum" else None,
         "units": None if config["TYPE"] == "quantum" else config["LAYERS"],
+        "params": int(sum(np.prod(v.shape) for v in q_online.trainable_variables)),
         "complete": True, "solved": solved_at is not None,
         "steps_to_solve": solved_at if solved_at is not None else config["N_ITERATIONS"],
         "best_eval_reward": result["best"], "best_eval_iteration": result["best_at"],

@@ -384,9 +384,10 @@ def execution_statistics(runs: pd.DataFrame) -> pd.DataFrame:
 
 
 def execution_variants(runs: pd.DataFrame) -> list[tuple[str, str, str, list[str]]]:
-    """The circuits run more than one way: ``(env, arch, size, [size_label, ...])`` with the
-    exact way first (``size_label`` is ``size`` plus ``models.factory.execution_variant``'s
-    tokens: ``"L=24"``, ``"L=24 N1000 shift"``, ``"L=24 p0.001"``)."""
+    """The configurations run more than one way: ``(env, arch, size, [size_label, ...])`` with the
+    default way first (``size_label`` is ``size`` plus ``models.factory.execution_variant``'s
+    tokens: ``"L=24"``, ``"L=24 N1000 shift"``, ``"L=24 p0.001"``, and the released code's
+    options or the released code itself: ``"(256;128) keras"``, ``"(256;128) released"``)."""
     out = []
     base = runs["size_label"].astype(str).str.split(" ").str[0]
     for (env, arch, size), g in runs.assign(base=base).groupby(["env", "arch", "base"], sort=False):
@@ -424,7 +425,8 @@ def variant_statistics(runs: pd.DataFrame, confidence: float = 0.95) -> pd.DataF
             if row is None:  # no complete run of this way yet
                 continue
             _, row["ci_lo"], row["ci_hi"] = mean_ci(steps_of[label], confidence)
-            vs = compare_steps(steps_of[label], steps_of[size], confidence) if label != size else {}
+            # a variant without runs of its default way (the released code alone) has no comparison
+            vs = compare_steps(steps_of[label], steps_of[size], confidence) if label != size and size in steps_of else {}
             row.update({k: vs.get(k, math.nan) for k in ("diff", "diff_lo", "diff_hi", "welch_p", "mw_p")})
             key = (env, arch, label)
             for k in ("executions_learn", "shots_total"):
