@@ -136,28 +136,53 @@ def test_the_released_evaluation_plays_its_episodes_in_turn_on_one_env_seeded_on
                  max_steps=200, mode="released", seed=5)
 
 
-def test_the_analysis_labels_released_options_and_the_released_code_apart(tmp_path):
+BASE = {"arch": {"name": "nn"}, "units": [256, 128], "env": {"name": "5x5", "kind": "turtlebot",
+        "solved_threshold": 10.0}, "seed": 0, "max_iterations": 50000}
+RELEASED = {**BASE, "env": {**BASE["env"], "kind": "released"},
+            "reference": {"code": "released", "switches": {"init": "keras"}, "switched": {}}}
+
+
+def write_run(root, name: str, config: dict, seed: int = 0, steps: int = 100):
+    """A complete run dir as the training code (or reference/run_released.py) writes it."""
     import json
 
     import yaml
 
+    run = root / name
+    (run / "scalars" / "eval").mkdir(parents=True)
+    (run / "scalars" / "eval" / "reward_mean.csv").write_text(f"0,-2.0\n{steps},10.5\n")
+    (run / "config.yaml").write_text(yaml.safe_dump({**config, "seed": seed}))
+    (run / "summary.json").write_text(json.dumps({
+        "arch": "nn", "env": "5x5", "seed": seed, "units": [256, 128], "solved": True, "steps_to_solve": steps,
+        "iterations": steps, "max_iterations": 50000, "complete": True}))
+    return run
+
+
+def test_the_analysis_labels_released_options_and_the_released_code_apart(tmp_path):
     from qdrl_torchrl.analysis.loading import load_run_record
 
-    def write(name: str, config: dict) -> dict:
-        run = tmp_path / name
-        (run / "scalars" / "eval").mkdir(parents=True)
-        (run / "scalars" / "eval" / "reward_mean.csv").write_text("0,-2.0\n100,10.5\n")
-        (run / "config.yaml").write_text(yaml.safe_dump(config))
-        (run / "summary.json").write_text(json.dumps({
-            "arch": "nn", "env": "5x5", "seed": 0, "units": [256, 128], "solved": True, "steps_to_solve": 100,
-            "iterations": 100, "max_iterations": 50000, "complete": True}))
-        return load_run_record(run)[0]
+    def label(name: str, config: dict) -> str:
+        return load_run_record(write_run(tmp_path, name, config))[0]["size_label"]
 
-    base = {"arch": {"name": "nn"}, "units": [256, 128], "env": {"name": "5x5", "kind": "turtlebot",
-            "solved_threshold": 10.0}, "seed": 0, "max_iterations": 50000}
-    assert write("5x5-nn-256x128-seed0", base)["size_label"] == "(256;128)"
-    keras = {**base, "arch": {"name": "nn", "init": "keras"}}
-    assert write("5x5-nn-256x128-keras-seed0", keras)["size_label"] == "(256;128) keras"
-    released = {**base, "env": {**base["env"], "kind": "released"},
-                "reference": {"code": "released", "switches": {"init": "torch"}, "switched": {"init": "torch"}}}
-    assert write("5x5-nn-256x128-released-init-torch-seed0", released)["size_label"] == "(256;128) released init=torch"
+    assert label("5x5-nn-256x128-seed0", BASE) == "(256;128)"
+    assert label("5x5-nn-256x128-keras-seed0", {**BASE, "arch": {"name": "nn", "init": "keras"}}) == "(256;128) keras"
+    assert label("5x5-nn-256x128-released-seed0", RELEASED) == "(256;128) released"
+    switched = {**RELEASED, "reference": {"code": "released", "switches": {"init": "torch"}, "switched": {"init": "torch"}}}
+    assert label("5x5-nn-256x128-released-init-torch-seed0", switched) == "(256;128) released init=torch"
+
+
+def test_report_tables_the_released_code_alone_and_beside_ours(tmp_path):
+    from qdrl_torchrl.analysis.report import build_report
+
+    switched = {**RELEASED, "reference": {"code": "released", "switches": {"init": "torch"}, "switched": {"init": "torch"}}}
+    for seed in range(3):
+        write_run(tmp_path / "released", f"5x5-nn-256x128-released-seed{seed}", RELEASED, seed, 20000 + 100 * seed)
+        write_run(tmp_path / "released", f"5x5-nn-256x128-released-init-torch-seed{seed}", switched, seed, 12000)
+    build_report([tmp_path / "released"], tmp_path / "alone")  # two ways, neither the default one
+    alone = (tmp_path / "alone" / "report.md").read_text()
+    assert "(256;128) released" in alone and "(256;128) released init=torch" in alone
+    for seed in range(3):
+        write_run(tmp_path / "ours", f"5x5-nn-256x128-seed{seed}", BASE, seed, 10000 + 100 * seed)
+    build_report([tmp_path / "released", tmp_path / "ours"], tmp_path / "both")
+    both = (tmp_path / "both" / "report.md").read_text()
+    assert "(256;128) released" in both and "20,100" in both and "10,100" in both
