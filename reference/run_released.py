@@ -29,9 +29,11 @@ the same loop; it adds only what a reproduction needs around it:
   ``prefetch``        ``on``              ``off``: each batch sampled when it is used (the
                                           release samples up to 6 batches ahead, 3 in parallel)
   ``adam_epsilon``    ``1e-07``           any float, e.g. ``1e-08`` (torch's default)
-  ``reset_step``      ``spent``           ``free``: the env reset after an episode's end costs
-                                          no training iteration (as in TorchRL's collector)
   ==================  =================  =====================================================
+
+(The release spends no iteration on resets: TF-Agents' ``DynamicStepDriver`` counts only the
+steps that are no episode boundary, so the call after an episode's end resets the env and takes
+one step of the next episode; only the boundary pair stays in the buffer.)
 
 Run it with the reference venv's python (README.md)::
 
@@ -66,7 +68,6 @@ SWITCHES = {
     "boundary": ("masked", ("masked", "dropped")),
     "prefetch": ("on", ("on", "off")),
     "adam_epsilon": ("1e-07", None),
-    "reset_step": ("spent", ("spent", "free")),
 }
 GOAL_REWARD = 10.0  # the released reward for reaching the goal (qturtle's builder)
 PROGRESS_EVERY_S = 30.0
@@ -385,8 +386,6 @@ def train_one(args) -> int:
     solved_at, step = None, 0
     for _ in range(config["N_ITERATIONS"]):
         time_step, policy_state = collect_driver.run(time_step, policy_state)
-        if switches["reset_step"] == "free" and bool(time_step.is_last().numpy()[0]):
-            time_step, policy_state = collect_driver.run(time_step, policy_state)  # the reset, unpaid
         experience = next_batch()
         if switches["loss_mean"] == "valid":
             n_valid = tf.reduce_sum(tf.cast(experience.step_type[:, 0] != 2, tf.float32))
