@@ -77,12 +77,13 @@ def set_rng_states(states: dict) -> None:
     random.setstate(states["python"])
 
 
-def save_checkpoint(path: Path, *, loss_module, optimizer, buffer, target_updater,
-                    loop_state: dict, env_snapshot: dict | None, trained_on: dict | None = None) -> None:
-    """Write the checkpoint atomically: a crash or a full disk mid-write keeps the previous one.
+def checkpoint_bytes(path: Path, *, loss_module, optimizer, buffer, target_updater,
+                     loop_state: dict, env_snapshot: dict | None, trained_on: dict | None = None) -> memoryview:
+    """The checkpoint of a run whose checkpoint is ``path``, serialised in memory (the scalar CSVs
+    next to ``path`` are recorded); ``trained_on``: ``rundir.trained_on`` of the run.
 
-    ``trained_on``: ``rundir.trained_on`` of the run; the scalar CSVs next to ``path`` are recorded.
-    """
+    In memory first: torch.save on a full disk fails with an opaque "unexpected pos" error, a
+    plain file write with ENOSPC."""
     path = Path(path)
     payload = {
         "loss_module": loss_module.state_dict(),
@@ -96,13 +97,23 @@ def save_checkpoint(path: Path, *, loss_module, optimizer, buffer, target_update
         "trained_on": trained_on,
         "scalars": scalar_record(path.parent),
     }
-    # Serialised in memory first: torch.save on a full disk fails with an opaque "unexpected
-    # pos" error, a plain file write with ENOSPC.
     data = io.BytesIO()
     torch.save(payload, data)
+    return data.getbuffer()
+
+
+def save_checkpoint(path: Path, **parts) -> None:
+    """Write the checkpoint (:func:`checkpoint_bytes` of ``parts``) atomically: a crash or a full
+    disk mid-write keeps the previous one."""
+    write_checkpoint(path, checkpoint_bytes(path, **parts))
+
+
+def write_checkpoint(path: Path, data) -> None:
+    """Write checkpoint bytes atomically, or raise a one-line ``CheckpointError`` (a full disk: the
+    previous checkpoint kept)."""
     try:
-        write_atomic(path, data.getbuffer())
-    except RunFileError as exc:  # a full disk: one line, the previous checkpoint kept
+        write_atomic(Path(path), data)
+    except RunFileError as exc:
         raise CheckpointError(str(exc)) from None
 
 

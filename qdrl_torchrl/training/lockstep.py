@@ -54,6 +54,7 @@ from qdrl_torchrl.models.stacked_mlp import StackedMLP
 from qdrl_torchrl.models.value_module import QuantumValueModule
 from qdrl_torchrl.plan import RunPlan
 from qdrl_torchrl.training import checkpoint as ckpt
+from qdrl_torchrl.training import group_checkpoint
 from qdrl_torchrl.training.components import make_actor, make_collector, make_loss, make_optimizer, make_target_updater
 from qdrl_torchrl.training.environments import ResetSnapshot, make_eval_env, make_gym_env
 from qdrl_torchrl.training.evaluation import EvalResult, Episodes, episode_seeds, eval_seed, play_episodes, result_of
@@ -511,6 +512,10 @@ def train_group(plans: list[RunPlan], command: str | None = None, on_done=None, 
     eval_envs = [make_eval_env(world.kind, world.gym_id, n_envs=n_eval_envs, max_episode_steps=max_steps,
                                progress_margin=world.progress_margin, device=cfg.device) for _ in plans]
     paths = [Path(plan.run_dir) / CHECKPOINT for plan in plans]
+    recovered = group_checkpoint.recover([Path(plan.run_dir) for plan in plans],
+                                         lambda path: ckpt.load_checkpoint(path)["loop"]["iteration"])
+    if recovered:
+        print(recovered, flush=True)
     have = [p.is_file() for p in paths]
     if any(have) and not all(have):
         missing = [p.parent.name for p, h in zip(paths, have) if not h]
@@ -519,31 +524,34 @@ def train_group(plans: list[RunPlan], command: str | None = None, on_done=None, 
     resume = all(have)
     members = []
     trained_on = [ckpt.trained_on_of(Path(p.run_dir), _SpecView(first)) for p in plans]
+    # every member's checkpoint read and checked before anything is changed or recorded
+    payloads = ([ckpt.load_checked(paths[k], group.shadows[k], trained_on=trained_on[k]) for k in range(n_members)]
+                if resume else [None] * n_members)
+    states = [LoopState() if payload is None else LoopState(**payload["loop"]) for payload in payloads]
+    iterations = {s.iteration for s in states if not is_done(s, cfg.max_iterations)}
+    if resume and len(iterations) > 1:
+        raise ckpt.CheckpointError(f"the members' checkpoints are at different iterations "
+                                   f"({sorted(iterations)}); expected one group checkpoint")
     for k, plan in enumerate(plans):
         add_to_meta(Path(plan.run_dir), params=group.n_params)
-        state = LoopState()
         if resume:
-            payload = ckpt.load_checked(paths[k], group.shadows[k], trained_on=trained_on[k])
+            payload = payloads[k]
             group.load_member_loss_state(k, payload["loss_module"])
             group.load_member_optimizer_state(k, payload["optimizer"])
             group.buffer.load_member_state(k, payload["buffer"])
             group.target_updater.counter = payload["target_updater_counter"]
             group.generators[k].set_state(payload["rng"]["torch"])
             group.env.restore(k, payload["env_snapshot"])
-            state = LoopState(**payload["loop"])
-            truncate_scalars(Path(plan.run_dir) / "scalars", state.iteration, payload["scalars"])
-            if not compacted:
-                record_resume(Path(plan.run_dir), state.iteration, command)
-        members.append(Member(plan, state, make_loggers(ScalarLogger(Path(plan.run_dir), fresh=not resume),
-                                                        plan.config.logger.extra, Path(plan.run_dir)),
+            truncate_scalars(Path(plan.run_dir) / "scalars", states[k].iteration, payload["scalars"])
+        members.append(Member(plan, states[k], make_loggers(ScalarLogger(Path(plan.run_dir), fresh=not resume),
+                                                            plan.config.logger.extra, Path(plan.run_dir)),
                               group.generators[k], group.shadows[k]))
     if resume:
-        iterations = {m.state.iteration for m in members}
-        if len(iterations) != 1:
-            raise ckpt.CheckpointError(f"the members' checkpoints are at different iterations "
-                                       f"({sorted(iterations)}); expected one group checkpoint")
+        if not compacted:  # the resume happens: recorded once every member's part of it has worked
+            for m in members:
+                record_resume(Path(m.plan.run_dir), m.state.iteration, command)
         print(f"{'going on with' if compacted else 'resuming'} the lockstep group of {n_members} from iteration "
-              f"{members[0].state.iteration}", flush=True)
+              f"{iterations.pop() if iterations else members[0].state.iteration}", flush=True)
     else:
         group.env.seed_members([plan.seed for plan in plans])
     collector = make_collector(group.env, group.policy, init_random_frames=0,
@@ -555,8 +563,9 @@ def train_group(plans: list[RunPlan], command: str | None = None, on_done=None, 
         for k, m in enumerate(members):  # a resumed (or smaller) group: the checkpoints' counts hold the probe
             group.counters.set_counts(k, m.state.circuit)
     # the group's clock and last checkpoint: every member's cost is the group's time
-    state0 = LoopState(elapsed_s=members[0].state.elapsed_s, cpu_s=members[0].state.cpu_s,
-                       last_checkpoint=members[0].state.last_checkpoint)
+    going = next((m for m in members if not is_done(m.state, cfg.max_iterations)), members[0])
+    state0 = LoopState(elapsed_s=going.state.elapsed_s, cpu_s=going.state.cpu_s,
+                       last_checkpoint=going.state.last_checkpoint)
     clock = Clock.going_on_from(state0)
     stop = StopRequest()
     results: list[dict | None] = [None] * n_members
@@ -595,26 +604,43 @@ def train_group(plans: list[RunPlan], command: str | None = None, on_done=None, 
                                "deterministic, so evaluating one episode for ten would be wrong")
 
     def save_all() -> None:
+        """One group checkpoint of the active members, committed as one (``group_checkpoint``)."""
         clock.stamp(state0)
+        data = []
         for k in active():
             m = members[k]
             _copy_clock(state0, m.state)
             m.state.last_checkpoint = m.state.iteration
-            _save_member(group, k, m, paths[k], trained_on[k])
+            data.append(_member_checkpoint(group, k, m, paths[k], trained_on[k]))
+        group_checkpoint.commit([Path(members[k].plan.run_dir) for k in active()],
+                                members[active()[0]].state.iteration, data)
 
-    def finish(k: int) -> None:
+    def finish(k: int, saved: bool = False) -> None:
+        """Member ``k`` is done: its last checkpoint (unless ``saved``: its checkpoint is the last
+        one already), its summary."""
         m = members[k]
-        clock.stamp(state0)
-        _copy_clock(state0, m.state)
-        _save_member(group, k, m, paths[k], trained_on[k])
+        if not saved:
+            clock.stamp(state0)
+            _copy_clock(state0, m.state)
+            _save_member(group, k, m, paths[k], trained_on[k])
         m.done = True
         results[k] = summary_of(m.state, m.plan.config, group.n_params, mode, circuit=group.circuit_counts(k))
         m.logger.close()
         if on_done is not None:
             on_done(m.plan, results[k])
 
+    def finish_done() -> None:
+        """Members that are done before the loop steps them (solved at the first evaluation; a
+        checkpoint at the end of the member's run, whose summary was not written) stop there, as
+        their single runs do."""
+        for k in active():
+            if is_done(members[k].state, cfg.max_iterations):
+                finish(k, saved=resume)
+
     try:
         with stop:
+            if resume:
+                finish_done()
             if not resume:
                 for _ in range(cfg.init_random_frames):
                     t0 = time.perf_counter()
@@ -625,6 +651,7 @@ def train_group(plans: list[RunPlan], command: str | None = None, on_done=None, 
                 run_eval(0)
                 if mode == "single-deterministic":
                     check_deterministic(0)
+                finish_done()
             group.policy.random = False
             window_t0 = time.perf_counter()
             while active():
@@ -765,13 +792,24 @@ class _StateDict:
         return self._state
 
 
-def _save_member(group: Group, k: int, m: Member, path: Path, trained_on: dict) -> None:
-    """Member ``k``'s checkpoint: its networks and optimizer in the single run's layout, its
-    slice of the replay, its episode in progress and its generator as the run's torch RNG."""
+def _member_checkpoint(group: Group, k: int, m: Member, path: Path, trained_on: dict) -> memoryview:
+    """Member ``k``'s checkpoint (bytes): its networks and optimizer in the single run's layout,
+    its slice of the replay, its episode in progress and its generator as the run's torch RNG."""
     m.shadow_loss.load_state_dict(group.member_loss_state(k))
     m.state.circuit = group.circuit_counts(k) or {}
     with _global_rng_of(m.generator):
-        ckpt.save_checkpoint(path, loss_module=m.shadow_loss, optimizer=_StateDict(group.member_optimizer_state(k)),
-                             buffer=_StateDict(group.buffer.member_state(k)), target_updater=group.target_updater,
-                             loop_state=dict(m.state.__dict__),
-                             env_snapshot=group.env.members[k].episode_snapshot(), trained_on=trained_on)
+        return ckpt.checkpoint_bytes(path, loss_module=m.shadow_loss,
+                                     optimizer=_StateDict(group.member_optimizer_state(k)),
+                                     buffer=_StateDict(group.buffer.member_state(k)),
+                                     target_updater=group.target_updater, loop_state=dict(m.state.__dict__),
+                                     env_snapshot=group.env.members[k].episode_snapshot(), trained_on=trained_on)
+
+
+def _save_member(group: Group, k: int, m: Member, path: Path, trained_on: dict) -> None:
+    """Member ``k``'s checkpoint alone (a member that is done: the last one of its run)."""
+    ckpt.write_checkpoint(path, _member_checkpoint(group, k, m, path, trained_on))
+
+
+def is_done(state: LoopState, max_iterations: int) -> bool:
+    """Whether a member in ``state`` has finished: solved, or at the end of its budget."""
+    return state.solved or state.iteration >= max_iterations

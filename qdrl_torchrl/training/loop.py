@@ -173,7 +173,6 @@ def train(plan: RunPlan, command: str | None = None) -> dict:
         state = LoopState(**ckpt.restore_checkpoint(payload, optimizer=agent.optimizer, buffer=buffer,
                                                     target_updater=agent.target_updater))
         truncate_scalars(run_dir / "scalars", state.iteration, payload["scalars"])
-        record_resume(run_dir, state.iteration, command)
         print(f"resuming from {checkpoint_path} at iteration {state.iteration}", flush=True)
     # the CSV logger (no checkpoint: the CSVs start afresh), then logger.extra's
     logger = make_loggers(ScalarLogger(run_dir, fresh=payload is None), cfg.logger.extra, run_dir)
@@ -185,6 +184,7 @@ def train(plan: RunPlan, command: str | None = None) -> dict:
         ckpt.set_rng_states(payload["rng"])  # the policy drew numbers for the actions it did not take
     if payload is not None:  # after the collector's probe and the replay, which the counts already hold
         set_execution_counts(agent.actor, state.circuit)
+        record_resume(run_dir, state.iteration, command)  # the resume happens: its every step has worked
     stop = StopRequest()
     bar = tqdm(total=cfg.init_random_frames if payload is None else cfg.max_iterations,
                initial=0 if payload is None else state.iteration, disable=not show_progress(cfg.progress),
