@@ -130,8 +130,9 @@ def resume_hint(command: str, seed: int) -> str:
     return command if has_seed else f"{command} seed={seed}"
 
 
-def run(cfg: DictConfig) -> dict | None:
+def run(cfg: DictConfig, members: list[int] | None = None) -> dict | None:
     """Run (or resume, or skip) the run the composed config describes; returns its summary.
+    ``members``: of a lockstep group, only these seeds (:func:`member_rerun`).
 
     check -> plan -> loop: the config is checked once (``to_config``), the plan made once
     (``plan.make_plan``), and only the plan goes on."""
@@ -139,7 +140,34 @@ def run(cfg: DictConfig) -> dict | None:
     plan = make_plan(config, parallel_jobs=parallel_jobs())
     if os.environ.get("SUBMITIT_EXECUTOR") == "slurm":
         return run_job(plan, OmegaConf.to_container(cfg, resolve=True))
-    return run_plan(plan, OmegaConf.to_container(cfg, resolve=True))
+    return run_plan(plan, OmegaConf.to_container(cfg, resolve=True), members)
+
+
+def member_rerun(argv: list[str], cfg: DictConfig) -> list[int] | None:
+    """A rerun of one lockstep member from its run dir's config.yaml (``--config-path RUN_DIR``,
+    whose meta.json names its group): that seed alone, as the member it was (a group of one: its
+    CSVs are the member's), said in one line first; None for any other command. ``lockstep=K``
+    or ``seed=N`` on the command line: the group the command asks for, as for any config."""
+    from qdrl_torchrl.config import _flag_values, command_line_overrides
+    from qdrl_torchrl.rundir import META, RunFileError, read_meta
+
+    paths = _flag_values(argv, "--config-path", "-cp")
+    lockstep = cfg.get("lockstep", 1)
+    if not paths or not isinstance(lockstep, int) or lockstep <= 1:
+        return None
+    if any(o.lstrip("+~").split("=", 1)[0] in ("lockstep", "seed") for o in command_line_overrides(argv)):
+        return None
+    try:
+        group = read_meta(Path(paths[-1])).get("lockstep") if (Path(paths[-1]) / META).is_file() else None
+    except RunFileError:
+        group = None
+    if not isinstance(group, dict):
+        return None
+    seeds = group.get("seeds")
+    print(f"rerunning seed {cfg.seed} alone, as the member of the lockstep group it ran in "
+          f"(seeds {', '.join(map(str, seeds)) if isinstance(seeds, list) else '?'}); pass lockstep={lockstep} "
+          f"to train the group of seeds {cfg.seed}..{cfg.seed + lockstep - 1} instead", flush=True)
+    return [cfg.seed]
 
 
 def run_job(plan: RunPlan, resolved: dict) -> dict | None:
@@ -170,8 +198,9 @@ def run_job(plan: RunPlan, resolved: dict) -> dict | None:
     raise SystemExit(stop.exit_status)
 
 
-def run_plan(plan: RunPlan, resolved: dict) -> dict | None:
-    """Run (or resume, or skip) the run of ``plan``; ``resolved`` is its config as saved."""
+def run_plan(plan: RunPlan, resolved: dict, members: list[int] | None = None) -> dict | None:
+    """Run (or resume, or skip) the run of ``plan``; ``resolved`` is its config as saved;
+    ``members``: of a lockstep group, only these seeds."""
     from qdrl_torchrl.training import run_files
     from qdrl_torchrl.training.loop import train
     from qdrl_torchrl.training.run_dir import RunLock
@@ -180,7 +209,7 @@ def run_plan(plan: RunPlan, resolved: dict) -> dict | None:
     check_resources(plan)
     torch.set_num_threads(plan.torch_threads)
     if plan.config.lockstep > 1:
-        return run_group(plan, resolved)
+        return run_group(plan, resolved, members)
     plan, resolved = prepare_run_dir(plan, resolved)
     run_dir, seed = plan.run_dir, plan.seed
     done = run_files.read_summary(run_dir)
@@ -216,7 +245,7 @@ def run_plan(plan: RunPlan, resolved: dict) -> dict | None:
     return summary
 
 
-def run_group(plan: RunPlan, resolved: dict) -> list[dict]:
+def run_group(plan: RunPlan, resolved: dict, members: list[int] | None = None) -> list[dict]:
     """Run (or resume, or skip) the lockstep group of ``plan`` (``lockstep=K seed=N``: the seeds
     N..N+K-1, each in the run directory its single run would have); returns the members' summaries.
 
@@ -229,7 +258,7 @@ def run_group(plan: RunPlan, resolved: dict) -> list[dict]:
     from qdrl_torchrl.training.run_dir import RunLock
     from qdrl_torchrl.training.signals import Interrupted
 
-    seeds = list(range(plan.seed, plan.seed + plan.config.lockstep))
+    seeds = members or list(range(plan.seed, plan.seed + plan.config.lockstep))
     members = []
     for seed in seeds:
         member = dataclasses.replace(plan, config=dataclasses.replace(plan.config, seed=seed))
@@ -346,7 +375,7 @@ def _main() -> None:
         return
     quiet_torchrl()
     try:
-        run(single)
+        run(single, member_rerun(sys.argv[1:], single))
     except ConfigError as exc:
         fail(str(exc))
 
