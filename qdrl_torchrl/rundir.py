@@ -54,6 +54,9 @@ from qdrl_torchrl.config import ConfigError
 CONFIG = "config.yaml"
 META = "meta.json"
 SUMMARY = "summary.json"
+#: What every finished run's summary.json holds besides ``complete: true`` (a summary without
+#: one of them, ``{}`` say, is not a finished run's).
+SUMMARY_REQUIRED = ("complete", "solved", "iterations", "max_iterations", "best_eval_reward")
 CHECKPOINT = "checkpoint.pt"
 LOCK = ".lock"
 SCALARS = "scalars"
@@ -398,6 +401,17 @@ class Summary:
     def to_dict(self) -> dict:
         return _as_dict(self)
 
+    @property
+    def missing(self) -> list[str]:
+        """What a finished run's summary has and this one lacks ([] if it is one): ``complete: true``
+        and the keys the analysis reads (:data:`SUMMARY_REQUIRED`)."""
+        absent = [k for k in SUMMARY_REQUIRED if getattr(self, k) is None]
+        return absent + ([] if self.complete is not False else ["complete: true"])
+
+    @property
+    def is_complete(self) -> bool:
+        return not self.missing
+
 
 def migrate(config: dict | None) -> dict | None:
     """``config.yaml`` of any layout this package ever wrote, in today's layout (a copy).
@@ -562,7 +576,7 @@ def record_resume(run_dir: Path, iteration: int, command: str | None = None) -> 
 def read_summary(run_dir: Path) -> dict | None:
     """The run's summary if the run completed, else None; ``RunFileError`` if it is unreadable."""
     summary = Summary.read(Path(run_dir) / SUMMARY)
-    return summary.to_dict() if summary is not None and summary.complete is True else None
+    return summary.to_dict() if summary is not None and summary.is_complete else None
 
 
 def remove_empty_dirs(run_dir: Path, names=("videos", "texts")) -> None:
@@ -967,7 +981,7 @@ class RunRecord:
 
     @property
     def complete(self) -> bool:
-        return self.summary is not None
+        return self.summary is not None and self.summary.is_complete
 
 
 @dataclass(frozen=True)

@@ -380,7 +380,13 @@ def _load_run(run_dir: Path, root: Path):
     config.yaml), which :func:`load_sweep` keys copies by without reading the file again."""
     record = RunDir(run_dir).load(_READ)
     summary, meta, cfg, scalars = record.summary, record.meta, record.config, record.scalars
-    if summary is None and not any(n.startswith("eval/") or n == "time/wall_s" for n in scalars):
+    logged = any(n.startswith("eval/") or n == "time/wall_s" for n in scalars)
+    if summary is not None and not summary.is_complete:  # not a finished run's summary: incomplete
+        if not logged:
+            raise ValueError(f"summary.json lacks {', '.join(summary.missing)} (not a finished run's) and there "
+                             "are no scalars")
+        summary = None
+    if summary is None and not logged:
         raise ValueError("no summary.json and no scalars (run never started logging)")
 
     name = run_dir.name
