@@ -499,11 +499,12 @@ def _check_model(c: Config) -> None:
 
 def _check_circuit_execution(c: Config) -> None:
     """``arch.shots``, ``arch.gradient``, ``arch.noise``: how the circuit is executed (PQCs only)."""
-    from qdrl_torchrl.models.shots import GRADIENTS
+    from qdrl_torchrl.models.shots import GRADIENTS, SHOTS_MAX
 
     a = c.arch
-    if a.shots is not None and (not _is_int(a.shots) or a.shots < 1):
-        raise ConfigError(f"arch.shots: expected null (exact) or an integer >= 1; got {a.shots!r}")
+    if a.shots is not None and (not _is_int(a.shots) or not 1 <= a.shots <= SHOTS_MAX):
+        raise ConfigError(f"arch.shots: expected null (exact) or an integer in 1..2^53 (a readout's counts are "
+                          f"float64, exact up to 2^53 = {SHOTS_MAX}); got {a.shots!r}")
     if a.gradient not in GRADIENTS:
         raise ConfigError(f"arch.gradient: expected one of {', '.join(GRADIENTS)}; got {a.gradient!r}")
     if a.noise is not None and (isinstance(a.noise, bool) or not 0 <= a.noise <= 1):
@@ -585,10 +586,16 @@ def _check_seams(c: Config) -> None:
                           f"replay uniformly; expected buffer.kind=uniform with lockstep={c.lockstep}")
 
 
+#: The largest lockstep group: K members are K run dirs, K pybullet worlds (and K evaluation
+#: worlds) in one process; a group of more gains nothing on the core it runs on (docs/TRAINING.md).
+LOCKSTEP_MAX = 64
+
+
 def _check_lockstep(lockstep, seed, run_dir) -> None:
     """``lockstep=K``: the K seeds ``seed..seed+K-1``, each in its own run directory."""
-    if not _is_int(lockstep) or lockstep < 1:
-        raise ConfigError(f"lockstep={lockstep!r} is not allowed; expected an integer >= 1 (1: a single run)")
+    if not _is_int(lockstep) or not 1 <= lockstep <= LOCKSTEP_MAX:
+        raise ConfigError(f"lockstep={lockstep!r} is not allowed; expected an integer in 1..{LOCKSTEP_MAX} "
+                          "(1: a single run)")
     if lockstep > 1 and seed is None:
         raise ConfigError(f"lockstep={lockstep} needs seed=N: the group trains the seeds N..N+{lockstep - 1}")
     if lockstep > 1 and seed + lockstep > 2**31:

@@ -115,6 +115,12 @@ def make_plan(config: Config, *, parallel_jobs: int = 1, cores: int | None = Non
             spec = make_circuit(circuit, n_features, n_actions, layers=config.layers, readout=config.arch.readout)
         except ValueError as exc:
             raise ConfigError(f"arch={config.arch.name} on env={config.env.name}: {exc}") from None
+        from qdrl_torchrl.models.noise import NOISE_MAX_QUBITS
+
+        if config.arch.noise and spec.n_qubits > NOISE_MAX_QUBITS:
+            raise ConfigError(f"arch.noise={config.arch.noise} needs a circuit of at most {NOISE_MAX_QUBITS} qubits (a "
+                              f"noisy state has 4^Q coordinates); arch={config.arch.name} on env={config.env.name} "
+                              f"has {spec.n_qubits}: expected arch.noise=null there")
     if spec is None:
         arch, size = model_label("nn", units=config.units)
     elif config.arch.name == "pqc":

@@ -107,6 +107,9 @@ def check_resources(plan: RunPlan) -> None:
         buffer_size=config.algo.buffer_size)
     size = (f"units={list(config.units)}" if not plan.quantum
             else f"arch={config.arch.name} layers={config.layers} on {plan.n_qubits} qubits")
+    if config.lockstep > 1:  # K members: K networks, optimizers, replay buffers and worlds
+        size = f"lockstep={config.lockstep} of {size}"
+        params, needed = config.lockstep * params, config.lockstep * (needed + rd.MEMBER_WORLD_BYTES)
     rd.check_memory(size, params, needed, rd.available_memory(config.device))
 
 

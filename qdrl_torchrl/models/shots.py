@@ -87,10 +87,16 @@ COUNT_KEYS = tuple(
 )
 
 
+#: The most shots a readout takes: its counts are drawn and summed in float64, which counts
+#: every integer exactly up to 2^53.
+SHOTS_MAX = 2**53
+
+
 def check_shots(shots) -> int | None:
-    """``None`` (exact expectation values) or an int >= 1."""
-    if shots is not None and (isinstance(shots, bool) or not isinstance(shots, int) or shots < 1):
-        raise ValueError(f"shots: expected None (exact) or an int >= 1; got {shots!r}")
+    """``None`` (exact expectation values) or an int in ``1..SHOTS_MAX``."""
+    if shots is not None and (isinstance(shots, bool) or not isinstance(shots, int) or not 1 <= shots <= SHOTS_MAX):
+        raise ValueError(f"shots: expected None (exact) or an int in 1..2^53 (float64 counts every integer up "
+                         f"to 2^53 exactly); got {shots!r}")
     return shots
 
 

@@ -74,6 +74,10 @@ def memory_estimate(*, arch: str, n_features: int, n_actions: int, units, n_qubi
     return params, 5 * params * FLOAT_BYTES + activations + buffer
 
 
+#: A lockstep member's worlds (its training and evaluation pybullet clients) at least, in bytes.
+MEMBER_WORLD_BYTES = 20 * 2**20
+
+
 def available_memory(device: str) -> int:
     """Bytes the learner's device can offer: free RAM, or the GPU's total memory."""
     if torch.device(device).type == "cuda":
@@ -92,7 +96,8 @@ def check_memory(size: str, params: int, needed: int, available: int) -> None:
     if needed > available:
         raise ConfigError(f"{size} needs about {params:.3g} parameters and {needed / 1e9:.3g} GB of memory "
                           f"(networks, gradients, optimizer, activations, replay buffer); "
-                          f"{available / 1e9:.3g} GB are available; expected a smaller model")
+                          f"{available / 1e9:.3g} GB are available; expected a smaller "
+                          f"{'group or model' if size.startswith('lockstep=') else 'model'}")
 
 
 def config_diff(old, new, volatile) -> list[str]:
