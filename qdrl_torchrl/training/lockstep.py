@@ -27,7 +27,9 @@ run directories     member ``k`` writes the standard run directory of its seed (
 The only difference from K single runs is the rounding of batched kernels. A solved member stops
 learning and writes its summary at once; the group ends when every member is done. Checkpoints
 are taken for all members at one iteration (mid-episode: the env snapshot replays the episode's
-actions), so a stopped group resumes bit-identical to one that was not stopped.
+actions) and committed as one state (``group_checkpoint``: a kill while they are written leaves
+every member at the old iteration or every member at the new one), so a stopped group resumes
+bit-identical to one that was not stopped.
 """
 
 from __future__ import annotations
