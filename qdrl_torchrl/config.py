@@ -671,16 +671,53 @@ def check_command_line(argv: list[str]) -> DictConfig | None:
 
     with initialize_config_dir(config_dir=str(dirs[0].resolve()), version_base="1.3"):
         runs = [overrides]
+        hydra_cfg = composed(sweep_probes(overrides)[0] if multirun else overrides, return_hydra_config=True).hydra
         if multirun:  # the sweep a config file names (hydra.sweeper.params) is swept as well
-            hydra_cfg = composed(sweep_probes(overrides)[0], return_hydra_config=True).hydra
             runs = sweep_probes(with_sweeper_params(hydra_cfg.sweeper.get("params"), overrides))
         for probe in runs:
             cfg = composed(probe)
+            check_code_on_command_line(cfg, overrides, hydra_cfg)
             if multirun:
                 from qdrl_torchrl.plan import make_plan
 
                 make_plan(to_config(cfg))
     return None if multirun else cfg
+
+
+#: The config keys whose value can name a Python module that using the value imports (so runs
+#: its code): a logger factory (``module:function``), a gymnasium id (``module:Env-v0``),
+#: Hydra's callbacks (their ``_target_``). Their value is used only when the key is set on the
+#: command line of the run; a config file (a received run's config.yaml, a sweep or circuit file,
+#: a config directory of one's own) cannot set it alone.
+CODE_KEYS = ("logger.extra", "env.gym_id", "hydra.callbacks")
+
+
+def code_named(cfg, hydra_cfg=None) -> list[tuple[str, str]]:
+    """``(key, value)`` of each value in ``cfg`` (and Hydra's config) that names a module."""
+    from omegaconf import OmegaConf
+
+    found = [("logger.extra", e) for e in (OmegaConf.select(cfg, "logger.extra", default=None,
+                                                            throw_on_missing=False) or [])
+             if isinstance(e, str) and ":" in e]
+    gym_id = OmegaConf.select(cfg, "env.gym_id", default=None, throw_on_missing=False)
+    if isinstance(gym_id, str) and ":" in gym_id:
+        found.append(("env.gym_id", gym_id))
+    callbacks = hydra_cfg.get("callbacks") if hydra_cfg is not None else None
+    for name in callbacks or {}:
+        found.append(("hydra.callbacks", str(OmegaConf.select(callbacks, f"{name}._target_", default=name))))
+    return found
+
+
+def check_code_on_command_line(cfg, overrides: list[str], hydra_cfg=None) -> None:
+    """Refuse, in one line, a value that names a module (:data:`CODE_KEYS`) unless its key is
+    set on the command line: what a config file says is data, never code to import."""
+    said = {o.lstrip("+~").split("=", 1)[0] for o in overrides}
+    for key, value in code_named(cfg, hydra_cfg):
+        if key not in said and not any(s.startswith(f"{key}.") for s in said):
+            module = value.split(":", 1)[0].rsplit(".", 1)[0] if key == "hydra.callbacks" else value.split(":", 1)[0]
+            raise ConfigError(f"{key} names {value!r}, which would import {module} and run its code, and only a "
+                              f"config file says so; expected {key} on the command line of this run to allow it "
+                              f"(e.g. '{key}=...' with that value): a config file never imports a module")
 
 
 def _check_words(argv: list[str]) -> None:

@@ -77,6 +77,28 @@ class TrainedRun:
         return x.unsqueeze(0) if x.dim() == 1 else x
 
 
+def as_data(raw, path: Path):
+    """A run's config with nothing in it that would import a module: no extra loggers (loading
+    logs nothing); a gymnasium id ``module:Env-v0`` only when ``module`` is imported already
+    (by you: ``import my_pkg`` before ``load_run``), else one ``ConfigError`` line."""
+    import sys
+
+    from omegaconf import OmegaConf
+
+    from qdrl_torchrl.config import code_named
+
+    raw = raw.copy()
+    if OmegaConf.select(raw, "logger.extra", default=None) is not None:
+        raw.logger.extra = []
+    for key, value in code_named(raw):
+        module = value.split(":", 1)[0]
+        if key == "env.gym_id" and module not in sys.modules:
+            raise ConfigError(f"{path}: env.gym_id={value!r} names the module {module}, and loading a run never "
+                              f"imports from its config; expected {module} imported already (import {module} "
+                              "before load_run)")
+    return raw
+
+
 def load_agent(run_dir: Path):
     """``(config, plan, agent)`` of ``run_dir``, its checkpoint checked and loaded
     (``ConfigError``, one line, when something does not fit)."""
@@ -90,7 +112,7 @@ def load_agent(run_dir: Path):
     rd = RunDir(run_dir)
     if not rd.checkpoint_path.is_file():
         raise ConfigError(f"{rd.checkpoint_path} does not exist; expected a run directory with a checkpoint")
-    raw = read_config(rd.config_path)  # a RunFileError names the file itself
+    raw = as_data(read_config(rd.config_path), rd.config_path)  # a RunFileError names the file itself
     try:
         config = to_config(raw)
         plan = make_plan(config)

@@ -36,7 +36,7 @@ class RecordingLogger:
         self.scalars.append((name, float(value), step))
 
 
-def recording_logger(run_dir, run_name):
+def recording_logger(run_dir, run_name) -> RecordingLogger:
     """The factory ``logger.extra=[test_seams:recording_logger]`` names."""
     return RecordingLogger(run_dir, run_name)
 

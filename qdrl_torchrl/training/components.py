@@ -216,7 +216,32 @@ def logger_factory(entry: str):
         factory = getattr(factory, part, None)
     if not callable(factory):
         raise ValueError(f"{module_name} has no function {attribute!r}; {_LOGGER_EXPECTED}")
+    if not _makes_a_logger(factory):
+        raise ValueError(f"{entry} is not a logger: expected a class with a log_scalar method, or a factory "
+                         f"annotated to return one (def make(run_dir, run_name) -> MyLogger); got "
+                         f"{type(factory).__name__} {getattr(factory, '__qualname__', attribute)}")
     return factory
+
+
+def _is_logger_class(obj) -> bool:
+    return isinstance(obj, type) and callable(getattr(obj, "log_scalar", None))
+
+
+def _makes_a_logger(factory) -> bool:
+    """Whether ``factory`` is a logger class or a function annotated to return one: told from
+    what it declares, without calling it (``shutil:rmtree`` is not a logger)."""
+    import inspect
+    import typing
+
+    if _is_logger_class(factory):
+        return True
+    if not inspect.isfunction(factory):
+        return False
+    try:
+        returned = typing.get_type_hints(factory).get("return")
+    except Exception:  # an annotation that does not resolve
+        return False
+    return _is_logger_class(returned)
 
 
 def check_logger(entry) -> None:
