@@ -579,6 +579,27 @@ def read_summary(run_dir: Path) -> dict | None:
     return summary.to_dict() if summary is not None and summary.is_complete else None
 
 
+def symlinked_part(run_dir: Path) -> Path | None:
+    """The first symbolic link inside ``run_dir`` (its path), None if there is none; links are
+    not followed. (``run_dir`` itself may be a link: where a run lives is the user's choice.)"""
+    for folder, dirs, files in os.walk(run_dir, followlinks=False):
+        for name in sorted(dirs) + sorted(files):
+            if os.path.islink(os.path.join(folder, name)):
+                return Path(folder) / name
+    return None
+
+
+def check_no_symlinks(run_dir: Path) -> None:
+    """Refuse (one ``RunFileError`` line naming it) a run dir with a symbolic link inside: a run
+    writes and deletes its files (``.lock``, ``curve.png``, the CSVs under ``scalars``), and must
+    never do so through a link to somewhere outside it."""
+    part = symlinked_part(Path(run_dir))
+    if part is not None:
+        raise RunFileError(f"{part} is a symbolic link (to {os.readlink(part)}); expected no links inside a run "
+                           "directory, which a run writes and deletes in: put the file or folder itself there, or "
+                           "remove the link, and rerun")
+
+
 def remove_empty_dirs(run_dir: Path, names=("videos", "texts")) -> None:
     """Remove empty folders that TorchRL's ``CSVLogger`` made for media this package never logs."""
     for name in names:
@@ -824,6 +845,7 @@ def start_scalars_afresh(run_dir: Path) -> list[str]:
     """Remove the scalar CSVs of a run that restarts from iteration 0 (no checkpoint: a kill or a
     full disk before the first one, a deleted checkpoint), so its CSVs are not appended to."""
     run_dir = Path(run_dir)
+    check_no_symlinks(run_dir)  # never delete through a link
     removed = []
     for name in scalar_names(run_dir):
         scalar_path(run_dir, name).unlink()

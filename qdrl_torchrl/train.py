@@ -28,6 +28,7 @@ from qdrl_torchrl.config import CONF_DIR, ConfigError, check_overrides, to_confi
 from qdrl_torchrl.plan import RunPlan, make_plan
 from qdrl_torchrl.quiet import quiet_torchrl
 from qdrl_torchrl.rundir import VOLATILE_KEYS  # keys a resumed run may change (what it computes does not)
+from qdrl_torchrl.rundir import check_no_symlinks as rundir_check_no_symlinks
 
 
 def fail(message: str) -> None:
@@ -223,6 +224,7 @@ def run_plan(plan: RunPlan, resolved: dict, members: list[int] | None = None) ->
         run_dir.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise ConfigError(f"cannot create run_dir={run_dir} ({exc.strerror}); expected a writable out_dir") from None
+    rundir_check_no_symlinks(run_dir)
     with RunLock(run_dir):
         done = run_files.read_summary(run_dir)  # another process may have finished it meanwhile
         if done is not None:
@@ -282,6 +284,7 @@ def run_group(plan: RunPlan, resolved: dict, members: list[int] | None = None) -
             except OSError as exc:
                 raise ConfigError(f"cannot create run_dir={m.run_dir} ({exc.strerror}); expected a writable "
                                   "out_dir") from None
+            rundir_check_no_symlinks(m.run_dir)
             locks.enter_context(RunLock(m.run_dir))
             if not (m.run_dir / run_files.CONFIG).is_file():
                 run_files.write_atomic(m.run_dir / run_files.CONFIG, OmegaConf.to_yaml(OmegaConf.create(saved)))

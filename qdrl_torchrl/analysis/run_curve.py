@@ -73,5 +73,7 @@ def plot_run(run_dir: str | Path) -> Figure:
 def save_run_curve(run_dir: str | Path, out: str | Path | None = None) -> Path:
     """Draw :func:`plot_run` to ``out`` (default ``<run_dir>/curve.png``, 120 dpi); returns the path."""
     out = Path(out) if out is not None else Path(run_dir) / CURVE
+    if out.is_symlink():  # never written through: the link's target may be anywhere
+        raise ValueError(f"{out} is a symbolic link; expected a file or nothing there (remove the link)")
     plot_run(run_dir).savefig(out, dpi=120)
     return out

@@ -154,9 +154,10 @@ class RunLock:
 
     def __enter__(self) -> RunLock:
         try:
-            fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o666)
+            fd = os.open(self.path, os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW, 0o666)  # never through a link
         except OSError as exc:
-            what = "is a directory" if self.path.is_dir() else f"cannot be opened ({exc.strerror})"
+            what = ("is a symbolic link" if self.path.is_symlink() else "is a directory" if self.path.is_dir()
+                    else f"cannot be opened ({exc.strerror})")
             raise ConfigError(f"{self.path} {what}; expected the run's lock file there (or none): remove it and "
                               "rerun") from None
         try:
