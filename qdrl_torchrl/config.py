@@ -147,6 +147,9 @@ class Config:
     # each writes the run directory of its seed. Only here (not in conf/): configs saved before
     # it existed compose unchanged.
     lockstep: int = 1
+    # CPU kernels: native (this CPU's fastest) | portable (the same digits on any x86-64 CPU;
+    # qdrl_torchrl.kernels). Only here, like lockstep.
+    kernels: str = "native"
     # Seams (only here, not in conf/: configs saved before them compose unchanged).
     logger: LoggerConfig = field(default_factory=LoggerConfig)
     buffer: BufferConfig = field(default_factory=BufferConfig)
@@ -541,6 +544,12 @@ def check(c: Config) -> None:
     if c.seed is not None and (not _is_int(c.seed) or not 0 <= c.seed < 2**31):
         raise ConfigError(f"seed={c.seed} is not allowed; expected null or an integer in 0..{2**31 - 1}")
     _check_lockstep(c.lockstep, c.seed, c.run_dir)
+    from qdrl_torchrl.kernels import check_kernels
+
+    try:
+        check_kernels(c.kernels)
+    except ValueError as exc:
+        raise ConfigError(str(exc)) from None
     for key in ("max_iterations", "log_every", "checkpoint_every"):
         _positive(key, getattr(c, key))
     try:

@@ -49,6 +49,7 @@ from importlib import metadata
 from pathlib import Path
 from typing import Any
 
+from qdrl_torchrl import kernels
 from qdrl_torchrl.config import ConfigError
 
 CONFIG = "config.yaml"
@@ -543,6 +544,7 @@ def make_meta(seed: int, name: str, eval_mode: str, command: str | None = None) 
         "versions": package_versions(),
         "code": code_version(),
         "eval_mode": eval_mode,
+        "cpu": kernels.cpu(),
     }
 
 
@@ -569,7 +571,8 @@ def record_resume(run_dir: Path, iteration: int, command: str | None = None) -> 
     resume = {"iteration": int(iteration),
               "started": datetime.now(timezone.utc).isoformat(timespec="seconds"),
               "command": command if command is not None else command_as_typed(),
-              "host": platform.node(), "versions": package_versions(), "code": code_version()}
+              "host": platform.node(), "versions": package_versions(), "code": code_version(),
+              "cpu": kernels.cpu()}
     add_to_meta(run_dir, resumes=[*(read_meta(run_dir).get("resumes") or []), resume])
 
 

@@ -140,7 +140,15 @@ def run(cfg: DictConfig, members: list[int] | None = None) -> dict | None:
 
     check -> plan -> loop: the config is checked once (``to_config``), the plan made once
     (``plan.make_plan``), and only the plan goes on."""
+    from qdrl_torchrl import kernels
+
     config = to_config(cfg)
+    if config.kernels != kernels.current():
+        raise ConfigError(f"kernels={config.kernels}, but this process runs {kernels.current()} kernels (torch read "
+                          f"MKL_CBWR and ATEN_CPU_CAPABILITY when it loaded); expected kernels={config.kernels} on the "
+                          f"command line of python -m qdrl_torchrl.train, which sets them before torch loads, or "
+                          f"{' and '.join(f'{k}={v}' for k, v in kernels.PORTABLE_ENV.items())} exported"
+                          f"{'' if config.kernels == 'portable' else ' only for kernels=portable'}")
     plan = make_plan(config, parallel_jobs=parallel_jobs())
     if os.environ.get("SUBMITIT_EXECUTOR") == "slurm":
         return run_job(plan, OmegaConf.to_container(cfg, resolve=True))
@@ -237,6 +245,12 @@ def run_plan(plan: RunPlan, resolved: dict, members: list[int] | None = None) ->
         meta_path = run_dir / run_files.META
         if not meta_path.is_file():
             run_files.write_json(meta_path, meta)
+        else:  # a resume: on another CPU model?
+            from qdrl_torchrl.kernels import other_cpu_warning
+
+            line = other_cpu_warning(run_files.read_meta(run_dir))
+            if line:
+                print(line, file=sys.stderr, flush=True)
         print(f"run {run_dir.name}: logs in {run_dir}", flush=True)
         try:
             result = train(plan, command)
@@ -374,16 +388,41 @@ def _main() -> None:
     except ConfigError as exc:
         fail(str(exc))
     if single is None:
+        from qdrl_torchrl import kernels
         from qdrl_torchrl.slurm import register
+
+        if "kernels=portable" in command_line_overrides(sys.argv[1:]):  # a sweep's jobs inherit them
+            kernels.ensure("portable", sys.argv[1:])
 
         register()  # hydra/launcher=slurm: our submitit launcher (qdrl_torchrl/slurm.py)
         hydra_main()  # multirun, --help, --cfg ...: Hydra's own launcher and modes
         return
+    from qdrl_torchrl import kernels
+
+    kernels.ensure(single.get("kernels", "native"), sys.argv[1:])  # before the run's torch work
+    warn_other_cpu(sys.argv[1:])
     quiet_torchrl()
     try:
         run(single, member_rerun(sys.argv[1:], single))
     except ConfigError as exc:
         fail(str(exc))
+
+
+def warn_other_cpu(argv: list[str]) -> None:
+    """A rerun from a saved run's config (``--config-path RUN_DIR``) made with native kernels on
+    another CPU model: one warning line (``kernels.other_cpu_warning``)."""
+    from qdrl_torchrl.config import _flag_values
+    from qdrl_torchrl.kernels import other_cpu_warning
+    from qdrl_torchrl.rundir import META, RunFileError, read_meta
+
+    for path in _flag_values(argv, "--config-path", "-cp")[-1:]:
+        try:
+            meta = read_meta(Path(path)) if (Path(path) / META).is_file() else {}
+        except RunFileError:
+            meta = {}
+        line = other_cpu_warning(meta)
+        if line:
+            print(line, file=sys.stderr, flush=True)
 
 
 if __name__ == "__main__":
