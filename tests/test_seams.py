@@ -186,7 +186,8 @@ def test_a_factory_that_returns_no_logger_is_refused(tmp_path):
     from qdrl_torchrl.rundir import ScalarLogger
     from qdrl_torchrl.training.components import make_loggers
 
-    with pytest.raises(TypeError, match="expected an object with log_scalar"):
+    # told from what it declares, before it is called: slice is no logger class
+    with pytest.raises(ValueError, match="builtins:slice is not a logger"):
         make_loggers(ScalarLogger(tmp_path, fresh=True), ["builtins:slice"], tmp_path)
 
 
