@@ -64,11 +64,11 @@ def whole(shared_dir) -> Path:
     return build_once(shared_dir, "group-whole", lambda out: _train(out, *GROUP))
 
 
-def _kill_point(n: int, out: Path):
+def _kill_point(n: int, out: Path, at: int = KILLED_AT):
     import subprocess
 
     env = {**os.environ, "PYTHONUNBUFFERED": "1"}
-    return subprocess.run([sys.executable, "-c", _DRIVER, str(n), str(KILLED_AT), *TINY, *GROUP, f"out_dir={out}"],
+    return subprocess.run([sys.executable, "-c", _DRIVER, str(n), str(at), *TINY, *GROUP, f"out_dir={out}"],
                           cwd=REPO, env=env, capture_output=True, text=True, timeout=600)
 
 
@@ -90,6 +90,18 @@ def test_a_group_killed_at_any_point_of_its_checkpoint_resumes_to_the_csvs_of_on
     for name in NAMES:
         _assert_same_scalars(whole / name, tmp_path / name)
         assert not [p.name for p in (tmp_path / name).iterdir() if p.name.startswith(".checkpoint.pt")], n
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("n", [4, 10])
+def test_a_group_killed_in_its_first_checkpoint_starts_over_or_resumes_to_the_same_csvs(whole, tmp_path, n):
+    """The first checkpoint has no old state: killed after the first member's pending file (n=4),
+    the rerun starts over; after the first rename into place (n=10), it resumes from it."""
+    child = _kill_point(n, tmp_path, at=1)
+    assert child.returncode == 137, child.stdout + child.stderr
+    _train(tmp_path, *GROUP)
+    for name in NAMES:
+        _assert_same_scalars(whole / name, tmp_path / name)
 
 
 def test_a_group_whose_checkpoint_write_fails_resumes_as_the_advice_says(whole, tmp_path, monkeypatch, capfd):
