@@ -52,7 +52,8 @@ def _scalars(run_dir: Path) -> dict[str, list[str]]:
 def _assert_same_scalars(a: Path, b: Path) -> None:
     want, got = _scalars(a), _scalars(b)
     assert sorted(got) == sorted(want)
-    want_loss, got_loss = want.pop("train/loss.csv"), got.pop("train/loss.csv")
+    # (a member solved at its first evaluation takes no step: no loss at all)
+    want_loss, got_loss = want.pop("train/loss.csv", []), got.pop("train/loss.csv", [])
     assert [ln.split(",")[0] for ln in got_loss] == [ln.split(",")[0] for ln in want_loss]
     assert [float(ln.split(",")[1]) for ln in got_loss] == pytest.approx(
         [float(ln.split(",")[1]) for ln in want_loss], rel=1e-5)

@@ -133,6 +133,32 @@ def test_a_group_whose_checkpoint_write_fails_resumes_as_the_advice_says(whole, 
         _assert_same_scalars(whole / name, tmp_path / name)
 
 
+def test_a_second_ctrl_c_during_the_group_checkpoint_leaves_the_old_one(whole, tmp_path, monkeypatch, capfd):
+    """A second Ctrl-C stops at once (SystemExit 130, from wherever the run is): here while the
+    second member's file of the group's second checkpoint is written. The rerun resumes from the
+    first and ends with the CSVs of a group that was not stopped."""
+    real_fsync, calls = os.fsync, []
+
+    def fsync(fd):
+        name = os.readlink(f"/proc/self/fd/{fd}")
+        if "checkpoint.pt" in name and os.path.isfile(name) and NAMES[1] in name:
+            calls.append(name)
+            if len(calls) == KILLED_AT:
+                raise SystemExit(130)
+        return real_fsync(fd)
+
+    monkeypatch.setattr(os, "fsync", fsync)
+    args = [*TINY, *GROUP, f"out_dir={tmp_path}"]
+    stopped = run_in_process("qdrl_torchrl.train", *args, cwd=REPO, monkeypatch=monkeypatch, capfd=capfd)
+    monkeypatch.setattr(os, "fsync", real_fsync)
+    assert stopped.returncode == 130, stopped.stderr
+    rerun = run_in_process("qdrl_torchrl.train", *args, cwd=REPO, monkeypatch=monkeypatch, capfd=capfd)
+    assert rerun.returncode == 0, rerun.stderr
+    assert "resuming the lockstep group of 2 from iteration 100" in rerun.stdout
+    for name in NAMES:
+        _assert_same_scalars(whole / name, tmp_path / name)
+
+
 def _copy(whole: Path, to: Path) -> Path:
     shutil.copytree(whole, to)
     return to
