@@ -10,7 +10,9 @@
 The run's ``config.yaml`` builds the network (the same plan as training: ``plan.make_plan``), and
 its ``checkpoint.pt`` is loaded after the checks that ``evaluate`` makes: tensors and plain values
 only, keys and shapes, and what the checkpoint was trained on (world, specs, config). Every
-failure is one ``ConfigError`` line naming the file.
+failure is one ``ConfigError`` line naming the file. The config is data: nothing it names is
+imported (:func:`as_data`: no extra loggers; a ``module:Env-v0`` gym id only once you imported
+the module).
 """
 
 from __future__ import annotations
