@@ -156,6 +156,9 @@ class Config:
     # each writes the run directory of its seed. Only here (not in conf/): configs saved before
     # it existed compose unchanged.
     lockstep: int = 1
+    # CPU kernels: native (this CPU's fastest) | portable (the same digits on any x86-64 CPU;
+    # qdrl_torchrl.kernels). Only here, like lockstep.
+    kernels: str = "native"
     # Seams (only here, not in conf/: configs saved before them compose unchanged).
     logger: LoggerConfig = field(default_factory=LoggerConfig)
     buffer: BufferConfig = field(default_factory=BufferConfig)
@@ -510,11 +513,12 @@ def _check_model(c: Config) -> None:
 
 def _check_circuit_execution(c: Config) -> None:
     """``arch.shots``, ``arch.gradient``, ``arch.noise``: how the circuit is executed (PQCs only)."""
-    from qdrl_torchrl.models.shots import GRADIENTS
+    from qdrl_torchrl.models.shots import GRADIENTS, SHOTS_MAX
 
     a = c.arch
-    if a.shots is not None and (not _is_int(a.shots) or a.shots < 1):
-        raise ConfigError(f"arch.shots: expected null (exact) or an integer >= 1; got {a.shots!r}")
+    if a.shots is not None and (not _is_int(a.shots) or not 1 <= a.shots <= SHOTS_MAX):
+        raise ConfigError(f"arch.shots: expected null (exact) or an integer in 1..2^53 (a readout's counts are "
+                          f"float64, exact up to 2^53 = {SHOTS_MAX}); got {a.shots!r}")
     if a.gradient not in GRADIENTS:
         raise ConfigError(f"arch.gradient: expected one of {', '.join(GRADIENTS)}; got {a.gradient!r}")
     if a.noise is not None and (isinstance(a.noise, bool) or not 0 <= a.noise <= 1):
@@ -552,6 +556,12 @@ def check(c: Config) -> None:
     if c.seed is not None and (not _is_int(c.seed) or not 0 <= c.seed < 2**31):
         raise ConfigError(f"seed={c.seed} is not allowed; expected null or an integer in 0..{2**31 - 1}")
     _check_lockstep(c.lockstep, c.seed, c.run_dir)
+    from qdrl_torchrl.kernels import check_kernels
+
+    try:
+        check_kernels(c.kernels)
+    except ValueError as exc:
+        raise ConfigError(str(exc)) from None
     for key in ("max_iterations", "log_every", "checkpoint_every"):
         _positive(key, getattr(c, key))
     try:
@@ -609,10 +619,16 @@ def _check_seams(c: Config) -> None:
                           f"replay uniformly; expected buffer.kind=uniform with lockstep={c.lockstep}")
 
 
+#: The largest lockstep group: K members are K run dirs, K pybullet worlds (and K evaluation
+#: worlds) in one process; a group of more gains nothing on the core it runs on (docs/TRAINING.md).
+LOCKSTEP_MAX = 64
+
+
 def _check_lockstep(lockstep, seed, run_dir) -> None:
     """``lockstep=K``: the K seeds ``seed..seed+K-1``, each in its own run directory."""
-    if not _is_int(lockstep) or lockstep < 1:
-        raise ConfigError(f"lockstep={lockstep!r} is not allowed; expected an integer >= 1 (1: a single run)")
+    if not _is_int(lockstep) or not 1 <= lockstep <= LOCKSTEP_MAX:
+        raise ConfigError(f"lockstep={lockstep!r} is not allowed; expected an integer in 1..{LOCKSTEP_MAX} "
+                          "(1: a single run)")
     if lockstep > 1 and seed is None:
         raise ConfigError(f"lockstep={lockstep} needs seed=N: the group trains the seeds N..N+{lockstep - 1}")
     if lockstep > 1 and seed + lockstep > 2**31:
@@ -688,16 +704,53 @@ def check_command_line(argv: list[str]) -> DictConfig | None:
 
     with initialize_config_dir(config_dir=str(dirs[0].resolve()), version_base="1.3"):
         runs = [overrides]
+        hydra_cfg = composed(sweep_probes(overrides)[0] if multirun else overrides, return_hydra_config=True).hydra
         if multirun:  # the sweep a config file names (hydra.sweeper.params) is swept as well
-            hydra_cfg = composed(sweep_probes(overrides)[0], return_hydra_config=True).hydra
             runs = sweep_probes(with_sweeper_params(hydra_cfg.sweeper.get("params"), overrides))
         for probe in runs:
             cfg = composed(probe)
+            check_code_on_command_line(cfg, overrides, hydra_cfg)
             if multirun:
                 from qdrl_torchrl.plan import make_plan
 
                 make_plan(to_config(cfg))
     return None if multirun else cfg
+
+
+#: The config keys whose value can name a Python module that using the value imports (so runs
+#: its code): a logger factory (``module:function``), a gymnasium id (``module:Env-v0``),
+#: Hydra's callbacks (their ``_target_``). Their value is used only when the key is set on the
+#: command line of the run; a config file (a received run's config.yaml, a sweep or circuit file,
+#: a config directory of one's own) cannot set it alone.
+CODE_KEYS = ("logger.extra", "env.gym_id", "hydra.callbacks")
+
+
+def code_named(cfg, hydra_cfg=None) -> list[tuple[str, str]]:
+    """``(key, value)`` of each value in ``cfg`` (and Hydra's config) that names a module."""
+    from omegaconf import OmegaConf
+
+    found = [("logger.extra", e) for e in (OmegaConf.select(cfg, "logger.extra", default=None,
+                                                            throw_on_missing=False) or [])
+             if isinstance(e, str) and ":" in e]
+    gym_id = OmegaConf.select(cfg, "env.gym_id", default=None, throw_on_missing=False)
+    if isinstance(gym_id, str) and ":" in gym_id:
+        found.append(("env.gym_id", gym_id))
+    callbacks = hydra_cfg.get("callbacks") if hydra_cfg is not None else None
+    for name in callbacks or {}:
+        found.append(("hydra.callbacks", str(OmegaConf.select(callbacks, f"{name}._target_", default=name))))
+    return found
+
+
+def check_code_on_command_line(cfg, overrides: list[str], hydra_cfg=None) -> None:
+    """Refuse, in one line, a value that names a module (:data:`CODE_KEYS`) unless its key is
+    set on the command line: what a config file says is data, never code to import."""
+    said = {o.lstrip("+~").split("=", 1)[0] for o in overrides}
+    for key, value in code_named(cfg, hydra_cfg):
+        if key not in said and not any(s.startswith(f"{key}.") for s in said):
+            module = value.split(":", 1)[0].rsplit(".", 1)[0] if key == "hydra.callbacks" else value.split(":", 1)[0]
+            raise ConfigError(f"{key} names {value!r}, which would import {module} and run its code, and only a "
+                              f"config file says so; expected {key} on the command line of this run to allow it "
+                              f"(e.g. '{key}=...' with that value): a config file never imports a module")
 
 
 def _check_words(argv: list[str]) -> None:

@@ -49,11 +49,15 @@ from importlib import metadata
 from pathlib import Path
 from typing import Any
 
+from qdrl_torchrl import kernels
 from qdrl_torchrl.config import ConfigError
 
 CONFIG = "config.yaml"
 META = "meta.json"
 SUMMARY = "summary.json"
+#: What every finished run's summary.json holds besides ``complete: true`` (a summary without
+#: one of them, ``{}`` say, is not a finished run's).
+SUMMARY_REQUIRED = ("complete", "solved", "iterations", "max_iterations", "best_eval_reward")
 CHECKPOINT = "checkpoint.pt"
 LOCK = ".lock"
 SCALARS = "scalars"
@@ -398,6 +402,17 @@ class Summary:
     def to_dict(self) -> dict:
         return _as_dict(self)
 
+    @property
+    def missing(self) -> list[str]:
+        """What a finished run's summary has and this one lacks ([] if it is one): ``complete: true``
+        and the keys the analysis reads (:data:`SUMMARY_REQUIRED`)."""
+        absent = [k for k in SUMMARY_REQUIRED if getattr(self, k) is None]
+        return absent + ([] if self.complete is not False else ["complete: true"])
+
+    @property
+    def is_complete(self) -> bool:
+        return not self.missing
+
 
 def migrate(config: dict | None) -> dict | None:
     """``config.yaml`` of any layout this package ever wrote, in today's layout (a copy).
@@ -529,6 +544,7 @@ def make_meta(seed: int, name: str, eval_mode: str, command: str | None = None) 
         "versions": package_versions(),
         "code": code_version(),
         "eval_mode": eval_mode,
+        "cpu": kernels.cpu(),
     }
 
 
@@ -555,14 +571,36 @@ def record_resume(run_dir: Path, iteration: int, command: str | None = None) -> 
     resume = {"iteration": int(iteration),
               "started": datetime.now(timezone.utc).isoformat(timespec="seconds"),
               "command": command if command is not None else command_as_typed(),
-              "host": platform.node(), "versions": package_versions(), "code": code_version()}
+              "host": platform.node(), "versions": package_versions(), "code": code_version(),
+              "cpu": kernels.cpu()}
     add_to_meta(run_dir, resumes=[*(read_meta(run_dir).get("resumes") or []), resume])
 
 
 def read_summary(run_dir: Path) -> dict | None:
     """The run's summary if the run completed, else None; ``RunFileError`` if it is unreadable."""
     summary = Summary.read(Path(run_dir) / SUMMARY)
-    return summary.to_dict() if summary is not None and summary.complete is True else None
+    return summary.to_dict() if summary is not None and summary.is_complete else None
+
+
+def symlinked_part(run_dir: Path) -> Path | None:
+    """The first symbolic link inside ``run_dir`` (its path), None if there is none; links are
+    not followed. (``run_dir`` itself may be a link: where a run lives is the user's choice.)"""
+    for folder, dirs, files in os.walk(run_dir, followlinks=False):
+        for name in sorted(dirs) + sorted(files):
+            if os.path.islink(os.path.join(folder, name)):
+                return Path(folder) / name
+    return None
+
+
+def check_no_symlinks(run_dir: Path) -> None:
+    """Refuse (one ``RunFileError`` line naming it) a run dir with a symbolic link inside: a run
+    writes and deletes its files (``.lock``, ``curve.png``, the CSVs under ``scalars``), and must
+    never do so through a link to somewhere outside it."""
+    part = symlinked_part(Path(run_dir))
+    if part is not None:
+        raise RunFileError(f"{part} is a symbolic link (to {os.readlink(part)}); expected no links inside a run "
+                           "directory, which a run writes and deletes in: put the file or folder itself there, or "
+                           "remove the link, and rerun")
 
 
 def remove_empty_dirs(run_dir: Path, names=("videos", "texts")) -> None:
@@ -810,6 +848,7 @@ def start_scalars_afresh(run_dir: Path) -> list[str]:
     """Remove the scalar CSVs of a run that restarts from iteration 0 (no checkpoint: a kill or a
     full disk before the first one, a deleted checkpoint), so its CSVs are not appended to."""
     run_dir = Path(run_dir)
+    check_no_symlinks(run_dir)  # never delete through a link
     removed = []
     for name in scalar_names(run_dir):
         scalar_path(run_dir, name).unlink()
@@ -967,7 +1006,7 @@ class RunRecord:
 
     @property
     def complete(self) -> bool:
-        return self.summary is not None
+        return self.summary is not None and self.summary.is_complete
 
 
 @dataclass(frozen=True)

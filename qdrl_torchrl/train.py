@@ -28,6 +28,7 @@ from qdrl_torchrl.config import CONF_DIR, ConfigError, check_overrides, to_confi
 from qdrl_torchrl.plan import RunPlan, make_plan
 from qdrl_torchrl.quiet import quiet_torchrl
 from qdrl_torchrl.rundir import VOLATILE_KEYS  # keys a resumed run may change (what it computes does not)
+from qdrl_torchrl.rundir import check_no_symlinks as rundir_check_no_symlinks
 
 
 def fail(message: str) -> None:
@@ -107,6 +108,9 @@ def check_resources(plan: RunPlan) -> None:
         buffer_size=config.algo.buffer_size)
     size = (f"units={list(config.units)}" if not plan.quantum
             else f"arch={config.arch.name} layers={config.layers} on {plan.n_qubits} qubits")
+    if config.lockstep > 1:  # K members: K networks, optimizers, replay buffers and worlds
+        size = f"lockstep={config.lockstep} of {size}"
+        params, needed = config.lockstep * params, config.lockstep * (needed + rd.MEMBER_WORLD_BYTES)
     rd.check_memory(size, params, needed, rd.available_memory(config.device))
 
 
@@ -130,16 +134,52 @@ def resume_hint(command: str, seed: int) -> str:
     return command if has_seed else f"{command} seed={seed}"
 
 
-def run(cfg: DictConfig) -> dict | None:
+def run(cfg: DictConfig, members: list[int] | None = None) -> dict | None:
     """Run (or resume, or skip) the run the composed config describes; returns its summary.
+    ``members``: of a lockstep group, only these seeds (:func:`member_rerun`).
 
     check -> plan -> loop: the config is checked once (``to_config``), the plan made once
     (``plan.make_plan``), and only the plan goes on."""
+    from qdrl_torchrl import kernels
+
     config = to_config(cfg)
+    if config.kernels != kernels.current():
+        raise ConfigError(f"kernels={config.kernels}, but this process runs {kernels.current()} kernels (torch read "
+                          f"MKL_CBWR and ATEN_CPU_CAPABILITY when it loaded); expected kernels={config.kernels} on the "
+                          f"command line of python -m qdrl_torchrl.train, which sets them before torch loads, or "
+                          f"{' and '.join(f'{k}={v}' for k, v in kernels.PORTABLE_ENV.items())} exported"
+                          f"{'' if config.kernels == 'portable' else ' only for kernels=portable'}")
     plan = make_plan(config, parallel_jobs=parallel_jobs())
     if os.environ.get("SUBMITIT_EXECUTOR") == "slurm":
         return run_job(plan, OmegaConf.to_container(cfg, resolve=True))
-    return run_plan(plan, OmegaConf.to_container(cfg, resolve=True))
+    return run_plan(plan, OmegaConf.to_container(cfg, resolve=True), members)
+
+
+def member_rerun(argv: list[str], cfg: DictConfig) -> list[int] | None:
+    """A rerun of one lockstep member from its run dir's config.yaml (``--config-path RUN_DIR``,
+    whose meta.json names its group): that seed alone, as the member it was (a group of one: its
+    CSVs are the member's), said in one line first; None for any other command. ``lockstep=K``
+    or ``seed=N`` on the command line: the group the command asks for, as for any config."""
+    from qdrl_torchrl.config import _flag_values, command_line_overrides
+    from qdrl_torchrl.rundir import META, RunFileError, read_meta
+
+    paths = _flag_values(argv, "--config-path", "-cp")
+    lockstep = cfg.get("lockstep", 1)
+    if not paths or not isinstance(lockstep, int) or lockstep <= 1:
+        return None
+    if any(o.lstrip("+~").split("=", 1)[0] in ("lockstep", "seed") for o in command_line_overrides(argv)):
+        return None
+    try:
+        group = read_meta(Path(paths[-1])).get("lockstep") if (Path(paths[-1]) / META).is_file() else None
+    except RunFileError:
+        group = None
+    if not isinstance(group, dict):
+        return None
+    seeds = group.get("seeds")
+    print(f"rerunning seed {cfg.seed} alone, as the member of the lockstep group it ran in "
+          f"(seeds {', '.join(map(str, seeds)) if isinstance(seeds, list) else '?'}); pass lockstep={lockstep} "
+          f"to train the group of seeds {cfg.seed}..{cfg.seed + lockstep - 1} instead", flush=True)
+    return [cfg.seed]
 
 
 def run_job(plan: RunPlan, resolved: dict) -> dict | None:
@@ -170,8 +210,9 @@ def run_job(plan: RunPlan, resolved: dict) -> dict | None:
     raise SystemExit(stop.exit_status)
 
 
-def run_plan(plan: RunPlan, resolved: dict) -> dict | None:
-    """Run (or resume, or skip) the run of ``plan``; ``resolved`` is its config as saved."""
+def run_plan(plan: RunPlan, resolved: dict, members: list[int] | None = None) -> dict | None:
+    """Run (or resume, or skip) the run of ``plan``; ``resolved`` is its config as saved;
+    ``members``: of a lockstep group, only these seeds."""
     from qdrl_torchrl.training import run_files
     from qdrl_torchrl.training.loop import train
     from qdrl_torchrl.training.run_dir import RunLock
@@ -180,7 +221,7 @@ def run_plan(plan: RunPlan, resolved: dict) -> dict | None:
     check_resources(plan)
     torch.set_num_threads(plan.torch_threads)
     if plan.config.lockstep > 1:
-        return run_group(plan, resolved)
+        return run_group(plan, resolved, members)
     plan, resolved = prepare_run_dir(plan, resolved)
     run_dir, seed = plan.run_dir, plan.seed
     done = run_files.read_summary(run_dir)
@@ -191,6 +232,7 @@ def run_plan(plan: RunPlan, resolved: dict) -> dict | None:
         run_dir.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise ConfigError(f"cannot create run_dir={run_dir} ({exc.strerror}); expected a writable out_dir") from None
+    rundir_check_no_symlinks(run_dir)
     with RunLock(run_dir):
         done = run_files.read_summary(run_dir)  # another process may have finished it meanwhile
         if done is not None:
@@ -203,6 +245,12 @@ def run_plan(plan: RunPlan, resolved: dict) -> dict | None:
         meta_path = run_dir / run_files.META
         if not meta_path.is_file():
             run_files.write_json(meta_path, meta)
+        else:  # a resume: on another CPU model?
+            from qdrl_torchrl.kernels import other_cpu_warning
+
+            line = other_cpu_warning(run_files.read_meta(run_dir))
+            if line:
+                print(line, file=sys.stderr, flush=True)
         print(f"run {run_dir.name}: logs in {run_dir}", flush=True)
         try:
             result = train(plan, command)
@@ -216,7 +264,7 @@ def run_plan(plan: RunPlan, resolved: dict) -> dict | None:
     return summary
 
 
-def run_group(plan: RunPlan, resolved: dict) -> list[dict]:
+def run_group(plan: RunPlan, resolved: dict, members: list[int] | None = None) -> list[dict]:
     """Run (or resume, or skip) the lockstep group of ``plan`` (``lockstep=K seed=N``: the seeds
     N..N+K-1, each in the run directory its single run would have); returns the members' summaries.
 
@@ -229,7 +277,7 @@ def run_group(plan: RunPlan, resolved: dict) -> list[dict]:
     from qdrl_torchrl.training.run_dir import RunLock
     from qdrl_torchrl.training.signals import Interrupted
 
-    seeds = list(range(plan.seed, plan.seed + plan.config.lockstep))
+    seeds = members or list(range(plan.seed, plan.seed + plan.config.lockstep))
     members = []
     for seed in seeds:
         member = dataclasses.replace(plan, config=dataclasses.replace(plan.config, seed=seed))
@@ -250,6 +298,7 @@ def run_group(plan: RunPlan, resolved: dict) -> list[dict]:
             except OSError as exc:
                 raise ConfigError(f"cannot create run_dir={m.run_dir} ({exc.strerror}); expected a writable "
                                   "out_dir") from None
+            rundir_check_no_symlinks(m.run_dir)
             locks.enter_context(RunLock(m.run_dir))
             if not (m.run_dir / run_files.CONFIG).is_file():
                 run_files.write_atomic(m.run_dir / run_files.CONFIG, OmegaConf.to_yaml(OmegaConf.create(saved)))
@@ -339,16 +388,41 @@ def _main() -> None:
     except ConfigError as exc:
         fail(str(exc))
     if single is None:
+        from qdrl_torchrl import kernels
         from qdrl_torchrl.slurm import register
+
+        if "kernels=portable" in command_line_overrides(sys.argv[1:]):  # a sweep's jobs inherit them
+            kernels.ensure("portable", sys.argv[1:])
 
         register()  # hydra/launcher=slurm: our submitit launcher (qdrl_torchrl/slurm.py)
         hydra_main()  # multirun, --help, --cfg ...: Hydra's own launcher and modes
         return
+    from qdrl_torchrl import kernels
+
+    kernels.ensure(single.get("kernels", "native"), sys.argv[1:])  # before the run's torch work
+    warn_other_cpu(sys.argv[1:])
     quiet_torchrl()
     try:
-        run(single)
+        run(single, member_rerun(sys.argv[1:], single))
     except ConfigError as exc:
         fail(str(exc))
+
+
+def warn_other_cpu(argv: list[str]) -> None:
+    """A rerun from a saved run's config (``--config-path RUN_DIR``) made with native kernels on
+    another CPU model: one warning line (``kernels.other_cpu_warning``)."""
+    from qdrl_torchrl.config import _flag_values
+    from qdrl_torchrl.kernels import other_cpu_warning
+    from qdrl_torchrl.rundir import META, RunFileError, read_meta
+
+    for path in _flag_values(argv, "--config-path", "-cp")[-1:]:
+        try:
+            meta = read_meta(Path(path)) if (Path(path) / META).is_file() else {}
+        except RunFileError:
+            meta = {}
+        line = other_cpu_warning(meta)
+        if line:
+            print(line, file=sys.stderr, flush=True)
 
 
 if __name__ == "__main__":
