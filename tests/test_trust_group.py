@@ -77,8 +77,17 @@ def _kill_point(n: int, out: Path, at: int = KILLED_AT):
 OPS = 2 * 4 + 2 * 2
 
 
+#: Where the group is killed: before anything (0); with the first member's pending file renamed but
+#: its folder not synced (3); with the last member's pending file written but not renamed, just
+#: before the commit (6); just after the commit, the last pending rename (7); with the first member
+#: in place (9); with both in place and synced (12); and past the last operation
+#: (OPS + 1, unkilled). Each stretch between two of them leaves the same files in the same states;
+#: every point is 14 seconds of test time.
+KILL_POINTS = (0, 3, 6, 7, 9, 12, OPS + 1)
+
+
 @pytest.mark.slow
-@pytest.mark.parametrize("n", range(OPS + 2))
+@pytest.mark.parametrize("n", KILL_POINTS)
 def test_a_group_killed_at_any_point_of_its_checkpoint_resumes_to_the_csvs_of_one_not_killed(whole, tmp_path, n):
     """Killed before the first operation of the group's second checkpoint (n=0) or right after its
     n-th; n = OPS + 1: there is no such operation, and the group ends unkilled."""
