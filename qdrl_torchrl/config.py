@@ -95,6 +95,9 @@ class AlgoConfig:
     gamma: float = MISSING
     lr: LearningRates = field(default_factory=LearningRates)
     loss: str = MISSING                       # training.components.LOSS_FUNCTIONS
+    # none | released: the released buffer's pair at each episode boundary, masked out of the loss
+    # and counted in its mean (training.components.BOUNDARIES)
+    boundary: str = "none"
 
 
 @dataclass
@@ -614,6 +617,9 @@ def _check_seams(c: Config) -> None:
     except ValueError as exc:
         key, _, reason = str(exc).partition(": ")
         raise ConfigError(f"buffer.{key}={getattr(b, key)!r} is not allowed; {reason.split('; got ')[0]}") from None
+    if b.kind != "uniform" and c.algo.boundary != "none":
+        raise ConfigError(f"algo.boundary={c.algo.boundary} needs buffer.kind=uniform (the released buffer is "
+                          f"uniform; its boundary pairs carry no priority); got buffer.kind={b.kind}")
     if b.kind != "uniform" and c.lockstep != 1:
         raise ConfigError(f"buffer.kind={b.kind} needs lockstep=1: a lockstep group samples its members' "
                           f"replay uniformly; expected buffer.kind=uniform with lockstep={c.lockstep}")

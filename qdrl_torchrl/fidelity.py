@@ -19,6 +19,9 @@ key                 ours         released      what the released value reproduce
                                                its wheels: each start differs a little
 ``eval.mode``       ``auto``     ``released``  10 greedy episodes one after another on one
                                                evaluation env that persists between evaluations
+``algo.boundary``   ``none``     ``released``  the replay buffer's pair (last step, first step) at every
+                                               episode boundary, masked out of the loss and counted
+                                               in its mean over the batch
 ==================  ===========  ============  ==========================================================
 
 A run with any released value carries it in its run name and analysis label (:func:`tokens`),
@@ -39,10 +42,12 @@ OPTIONS: dict[str, tuple[str, ...]] = {
     "env.reset": ("exact", "released"),
     "env.physics": ("auto", "released", "fast"),
     "eval.mode": ("auto", "released"),
+    "algo.boundary": ("none", "released"),
 }
 #: run-name token of each released value
 _TOKENS = {"arch.init": "keras", "env.robot": "robot-released", "env.cylinders": "sphere",
-           "env.reset": "reset-released", "env.physics": "physics-released", "eval.mode": "eval-released"}
+           "env.reset": "reset-released", "env.physics": "physics-released", "eval.mode": "eval-released",
+           "algo.boundary": "boundary"}
 #: the one token of a run with every option that applies to it at the released value
 PRESET_TOKEN = "fidelity-released"
 

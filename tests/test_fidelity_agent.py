@@ -154,7 +154,7 @@ def write_run(root, name: str, config: dict, seed: int = 0, steps: int = 100):
     (run / "config.yaml").write_text(yaml.safe_dump({**config, "seed": seed}))
     (run / "summary.json").write_text(json.dumps({
         "arch": "nn", "env": "5x5", "seed": seed, "units": [256, 128], "solved": True, "steps_to_solve": steps,
-        "iterations": steps, "max_iterations": 50000, "complete": True}))
+        "iterations": steps, "max_iterations": 50000, "best_eval_reward": 10.5, "complete": True}))
     return run
 
 
@@ -186,3 +186,53 @@ def test_report_tables_the_released_code_alone_and_beside_ours(tmp_path):
     build_report([tmp_path / "released", tmp_path / "ours"], tmp_path / "both")
     both = (tmp_path / "both" / "report.md").read_text()
     assert "(256;128) released" in both and "20,100" in both and "10,100" in both
+
+
+def test_the_released_loss_counts_masked_boundary_pairs_in_its_mean():
+    from qdrl_torchrl.training.components import masked_mean
+
+    per_sample = torch.tensor([[1.0, 2.0, 3.0, 4.0], [2.0, 2.0, 2.0, float("nan")]])
+    valid = torch.tensor([[True, False, True, True], [True, True, True, False]])
+    # (1 + 3 + 4) / 4, not the valid mean 8 / 3; a masked NaN never leaks into the loss
+    assert masked_mean(per_sample, valid).tolist() == [2.0, 1.5]
+
+
+def _stored(run_dir):
+    """The ``valid`` and ``("next", "done")`` flags of the entries a run's last checkpoint's replay
+    buffer holds, in storage order (a single run's TorchRL buffer, or a lockstep member's)."""
+    from qdrl_torchrl.training.checkpoint import load_checkpoint
+
+    buffer = load_checkpoint(run_dir / "checkpoint.pt")["buffer"]
+    if "member_axis" in buffer:
+        part = buffer["member_axis"]
+        n, store = part["length"], part["store"]
+        return store["valid"].reshape(-1)[:n], store["next"]["done"].reshape(-1)[:n]
+    n, store = buffer["_storage"]["_len"], buffer["_storage"]["_storage"]
+    return store["valid"].reshape(-1)[:n], store["next.done"].reshape(-1)[:n]
+
+
+@pytest.mark.parametrize("lockstep", [1, 2])
+def test_with_released_boundaries_every_episode_end_is_followed_by_a_masked_pair(tmp_path, lockstep):
+    from support import REPO, run_module
+
+    out = run_module("qdrl_torchrl.train", "env=3x3", "arch=nn", "units=[16,16]", "algo.boundary=released",
+                     "seed=0", f"lockstep={lockstep}", "max_iterations=200", "init_random_frames=300",
+                     "eval.every=100", "progress=false", f"out_dir={tmp_path}", cwd=REPO, timeout=600)
+    assert out.returncode == 0, out.stderr
+    run = tmp_path / "3x3-nn-16x16-boundary-seed0"
+    valid, done = _stored(run)
+    ends = torch.nonzero(done & valid).flatten()
+    assert len(ends) > 10  # random episodes in 3x3 last about 18 actions
+    # in storage order (no wrap in 500 steps): each episode's end is followed by its boundary entry
+    assert ends.max() + 1 < len(valid) and (~valid[ends + 1]).all()
+    assert int((~valid).sum()) == len(ends)
+
+
+def test_released_boundaries_need_the_uniform_buffer(tmp_path):
+    from support import REPO, run_module
+
+    out = run_module("qdrl_torchrl.train", "env=3x3", "arch=nn", "algo.boundary=released", "buffer.kind=prioritized",
+                     f"out_dir={tmp_path}", cwd=REPO, timeout=120)
+    assert out.returncode != 0
+    [line] = [ln for ln in out.stderr.splitlines() if ln.strip()]
+    assert "algo.boundary=released needs buffer.kind=uniform" in line

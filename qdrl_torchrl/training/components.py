@@ -59,6 +59,31 @@ def make_loss(actor: QValueActor, action_spec, *, gamma: float, loss: str = "hub
     return loss_module
 
 
+# ``algo.boundary`` (values: qdrl_torchrl.fidelity.OPTIONS): ``none``, a replay buffer of
+# transitions only; ``released``, the released code's (TF-Agents' pairs of adjacent steps): at
+# every episode's end the buffer also holds the pair (last step, first step of the next episode),
+# sampled like any other, masked out of the loss and counted in its mean over the batch.
+
+
+def with_validity(step, valid: bool):
+    """``step`` with the ``"valid"`` flag of ``algo.boundary=released`` (shaped like ``done``)."""
+    step.set("valid", torch.full_like(step["next", "done"], valid))
+    return step
+
+
+def boundary_entry(step):
+    """The replay entry of an episode boundary after ``step`` (its episode's last): a copy of it
+    marked invalid; the loss never reads its values."""
+    return with_validity(step.clone(), False)
+
+
+def masked_mean(per_sample: torch.Tensor, valid: torch.Tensor) -> torch.Tensor:
+    """The released loss: the valid samples' losses summed over the last axis, divided by the
+    batch size (boundary pairs count as zeros in the mean)."""
+    valid = valid.reshape(per_sample.shape)
+    return torch.where(valid, per_sample, torch.zeros_like(per_sample)).sum(-1) / per_sample.shape[-1]
+
+
 def make_target_updater(loss_module: DQNLoss, every: int) -> HardUpdate:
     """Hard copy of the online weights into the target net every ``every`` optimizer steps.
 

@@ -57,7 +57,8 @@ from qdrl_torchrl.models.value_module import QuantumValueModule
 from qdrl_torchrl.plan import RunPlan
 from qdrl_torchrl.training import checkpoint as ckpt
 from qdrl_torchrl.training import group_checkpoint
-from qdrl_torchrl.training.components import make_actor, make_collector, make_loss, make_optimizer, make_target_updater
+from qdrl_torchrl.training.components import (boundary_entry, make_actor, make_collector, make_loss, make_optimizer,
+                                              make_target_updater, masked_mean, with_validity)
 from qdrl_torchrl.training.environments import ResetSnapshot, make_eval_env, make_gym_env, world_options
 from qdrl_torchrl.training.evaluation import (EvalResult, Episodes, episode_seeds, eval_env_count, eval_seed,
                                               play_episodes, result_of)
@@ -219,24 +220,33 @@ class MemberReplay:
     def __init__(self, capacity: int, batch_size: int, generators: list[torch.Generator]):
         self.capacity, self.batch_size, self.generators = capacity, batch_size, generators
         self.store: TensorDictBase | None = None
-        self.cursor = 0
-        self.length = 0
-        self.write_count = 0
+        # per member: equal unless some members store more entries (algo.boundary=released)
+        self.cursor = [0] * len(generators)
+        self.length = [0] * len(generators)
+        self.write_count = [0] * len(generators)
 
-    def extend(self, step: TensorDictBase) -> None:
-        """Add one transition per member (``step``: batch ``[K]``)."""
+    def extend(self, step: TensorDictBase, members: list[int] | None = None) -> None:
+        """Add one transition per member (``step``: batch ``[K]``), or of the ``members`` only."""
         if self.store is None:
             self.store = step.unsqueeze(1).expand(step.shape[0], self.capacity).clone()
         # the keys of the first step stored (the warm-up's): later steps also carry the actor's
         # action values, which the loss recomputes
-        self.store[:, self.cursor] = step.select(*self.store.keys(True, True))
-        self.cursor = (self.cursor + 1) % self.capacity
-        self.length = min(self.length + 1, self.capacity)
-        self.write_count += 1
+        step = step.select(*self.store.keys(True, True))
+        if members is None and len(set(self.cursor)) == 1:
+            self.store[:, self.cursor[0]] = step
+            members = range(len(self.generators))
+        else:
+            members = range(len(self.generators)) if members is None else members
+            for k in members:
+                self.store[k, self.cursor[k]] = step[k]
+        for k in members:
+            self.cursor[k] = (self.cursor[k] + 1) % self.capacity
+            self.length[k] = min(self.length[k] + 1, self.capacity)
+            self.write_count[k] += 1
 
     def indices(self) -> torch.Tensor:
-        return torch.stack([torch.randint(0, self.length, (self.batch_size,), generator=g)
-                            for g in self.generators])
+        return torch.stack([torch.randint(0, length, (self.batch_size,), generator=g)
+                            for g, length in zip(self.generators, self.length)])
 
     def sample(self) -> TensorDictBase:
         """``[K, batch_size]``: member ``k``'s row drawn from its own transitions."""
@@ -247,7 +257,8 @@ class MemberReplay:
     def member_state(self, k: int) -> dict:
         # plain nested dicts of tensors: a checkpoint is loaded with weights_only
         return {"member_axis": {"store": self.store[k].to_dict() if self.store is not None else None,
-                                "cursor": self.cursor, "length": self.length, "write_count": self.write_count}}
+                                "cursor": self.cursor[k], "length": self.length[k],
+                                "write_count": self.write_count[k]}}
 
     def load_member_state(self, k: int, state: dict) -> None:
         part = state.get("member_axis") if isinstance(state, dict) else None
@@ -258,7 +269,7 @@ class MemberReplay:
         if self.store is None:
             self.store = store.unsqueeze(0).expand(len(self.generators), self.capacity).clone()
         self.store[k] = store
-        self.cursor, self.length, self.write_count = part["cursor"], part["length"], part["write_count"]
+        self.cursor[k], self.length[k], self.write_count[k] = part["cursor"], part["length"], part["write_count"]
 
 
 # ----------------------------------------------------------------------------- circuit executions
@@ -648,6 +659,17 @@ def train_group(plans: list[RunPlan], command: str | None = None, on_done=None, 
         if on_done is not None:
             on_done(m.plan, results[k])
 
+    def store(step) -> None:
+        """Each member's transition, and with ``algo.boundary=released`` the boundary entry of each
+        member whose episode it ended (members' buffers then differ in length)."""
+        if cfg.algo.boundary != "released":
+            group.buffer.extend(step)
+            return
+        group.buffer.extend(with_validity(step, True))
+        ended = step["next", "done"].reshape(len(plans), -1).any(-1).nonzero().flatten().tolist()
+        if ended:
+            group.buffer.extend(boundary_entry(step), members=ended)
+
     def finish_done() -> None:
         """Members that are done before the loop steps them (solved at the first evaluation; a
         checkpoint at the end of the member's run, whose summary was not written) stop there, as
@@ -663,7 +685,7 @@ def train_group(plans: list[RunPlan], command: str | None = None, on_done=None, 
             if not resume:
                 for _ in range(cfg.init_random_frames):
                     t0 = time.perf_counter()
-                    group.buffer.extend(next(frames).squeeze(1))
+                    store(next(frames).squeeze(1))
                     _add_phase(members, "env", time.perf_counter() - t0)
                     if stop.signum is not None:
                         raise Interrupted(stop.signum, None)
@@ -679,7 +701,7 @@ def train_group(plans: list[RunPlan], command: str | None = None, on_done=None, 
                 group.policy.eps.fill_(epsilon_at(iteration, start=eps.start, minimum=eps.min, factor=eps.factor,
                                                   every=eps.every))
                 step = next(frames).squeeze(1)
-                group.buffer.extend(step)
+                store(step)
                 t1 = time.perf_counter()
                 losses = _update(group, active())
                 t2 = time.perf_counter()
@@ -768,7 +790,8 @@ def _update(group: Group, active: list[int]) -> list[float]:
     gradient is its single run's), Adam, the target update; each member's loss."""
     batch = group.buffer.sample()
     per_sample = group.loss_module(batch)["loss"]  # [K, batch]
-    per_member = per_sample.mean(-1)
+    # algo.boundary=released: the boundary pairs masked out and counted in each member's mean
+    per_member = masked_mean(per_sample, batch["valid"]) if "valid" in batch.keys() else per_sample.mean(-1)
     mask = torch.zeros(len(group.plans), dtype=per_member.dtype)
     mask[active] = 1.0
     loss = (per_member * mask).sum()

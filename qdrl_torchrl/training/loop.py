@@ -26,6 +26,7 @@ from qdrl_torchrl.models import make_qnet
 from qdrl_torchrl.models.shots import execution_counts, set_execution_counts
 from qdrl_torchrl.training import checkpoint as ckpt
 from qdrl_torchrl.training.components import (
+    boundary_entry,
     make_actor,
     make_collector,
     make_exploration_policy,
@@ -34,6 +35,8 @@ from qdrl_torchrl.training.components import (
     make_optimizer,
     make_replay_buffer,
     make_target_updater,
+    masked_mean,
+    with_validity,
 )
 from qdrl_torchrl.training.environments import make_env, make_eval_env, snapshot_wrapper, world_options
 from qdrl_torchrl.plan import RunPlan, world_is_static  # noqa: F401  (world_is_static: also imported from here)
@@ -114,7 +117,9 @@ def build_agent(plan: RunPlan, env) -> Agent:
     qnet, n_params = make_qnet(n_features=n_features, n_actions=n_actions, **plan.qnet_arguments())
     actor = make_actor(qnet.to(cfg.device), env.action_spec)
     policy, egreedy = make_exploration_policy(actor, env.action_spec, algo.eps.start)
-    loss_module = make_loss(actor, env.action_spec, gamma=algo.gamma, loss=algo.loss)
+    # algo.boundary=released: per-sample losses, masked and averaged over the batch in dqn_update
+    loss_module = make_loss(actor, env.action_spec, gamma=algo.gamma, loss=algo.loss,
+                            reduction="none" if algo.boundary == "released" else "mean")
     return Agent(actor, policy, egreedy, loss_module, make_target_updater(loss_module, algo.target_update_every),
                  make_optimizer(actor, dataclasses.asdict(algo.lr)), n_params)
 
@@ -226,7 +231,8 @@ def train(plan: RunPlan, command: str | None = None) -> dict:
             if payload is None:
                 if lines:
                     print(f"random warm-up: {cfg.init_random_frames} steps", file=sys.stderr, flush=True)
-                state.phase_s["env"] += random_warm_up(frames, buffer, cfg.init_random_frames, bar, stop)
+                state.phase_s["env"] += random_warm_up(frames, buffer, cfg.init_random_frames, bar, stop,
+                                                       boundaries=algo.boundary == "released")
                 run_eval(0)
                 if mode == "single-deterministic" and not check_deterministic(
                         eval_env, actor, max_steps=max_steps, seed=eval_seed(cfg.seed, 0)):
@@ -243,7 +249,12 @@ def train(plan: RunPlan, command: str | None = None) -> dict:
                 egreedy.eps.fill_(epsilon_at(state.iteration, start=eps.start, minimum=eps.min,
                                              factor=eps.factor, every=eps.every))
                 step = next(frames)
-                buffer.extend(step)
+                if algo.boundary == "released":  # the released buffer: a masked pair at each boundary
+                    buffer.extend(with_validity(step, True))
+                    if step["next", "done"].any():
+                        buffer.extend(boundary_entry(step))
+                else:
+                    buffer.extend(step)
                 t1 = time.perf_counter()
                 # 2. learn: one gradient step on 64 sampled transitions (uniformly, unless
                 # buffer.kind=prioritized: then the loss's td_error becomes their priorities)
@@ -297,27 +308,38 @@ def train(plan: RunPlan, command: str | None = None) -> dict:
 WARM_UP_CHUNK = 500  # random steps per buffer.extend: one write per step costs as much as the step
 
 
-def random_warm_up(frames, buffer, n_frames: int, bar, stop: StopRequest) -> float:
+def random_warm_up(frames, buffer, n_frames: int, bar, stop: StopRequest, boundaries: bool = False) -> float:
     """Fill the replay buffer with ``n_frames`` random steps; returns the seconds it took.
 
     The steps are stored in chunks of :data:`WARM_UP_CHUNK`, in order: the same storage as one
-    ``extend`` per step (the sampler draws nothing while storing), at a fraction of the cost."""
+    ``extend`` per step (the sampler draws nothing while storing), at a fraction of the cost.
+    ``boundaries`` (``algo.boundary=released``): each episode's end is followed by its boundary
+    entry, as the released code's random warm-up stores it."""
     t0 = time.perf_counter()
     chunk = []
     for i in range(n_frames):
-        chunk.append(next(frames))
+        frame = next(frames)
+        if boundaries:
+            chunk.append(with_validity(frame, True))
+            if frame["next", "done"].any():
+                chunk.append(boundary_entry(frame))
+        else:
+            chunk.append(frame)
         bar.update(1)
         if stop.signum is not None:  # nothing to checkpoint yet: a rerun starts over
             raise Interrupted(stop.signum, None)
-        if len(chunk) == WARM_UP_CHUNK or i == n_frames - 1:
+        if len(chunk) >= WARM_UP_CHUNK or i == n_frames - 1:
             buffer.extend(torch.cat(chunk))
             chunk = []
     return time.perf_counter() - t0
 
 
 def dqn_update(agent: Agent, batch) -> float:
-    """One double-DQN gradient step on ``batch`` and the target network's update; the loss."""
+    """One double-DQN gradient step on ``batch`` and the target network's update; the loss (with
+    ``algo.boundary=released``, the batch's boundary pairs masked out and counted in its mean)."""
     loss = agent.loss_module(batch)["loss"]
+    if "valid" in batch.keys():
+        loss = masked_mean(loss, batch["valid"])
     agent.optimizer.zero_grad(set_to_none=True)
     loss.backward()
     agent.optimizer.step()
