@@ -83,7 +83,8 @@ def tokens(config: Mapping) -> tuple[str, ...]:
         >>> tokens({"arch": {"name": "nn", "init": "keras"}, "env": {"kind": "turtlebot"}})
         ('keras',)
         >>> tokens({"arch": {"name": "nn", "init": "keras"}, "env": {"kind": "turtlebot", "robot": "released",
-        ...         "cylinders": "sphere", "reset": "released"}, "eval": {"mode": "released"}})
+        ...         "cylinders": "sphere", "reset": "released"}, "eval": {"mode": "released"},
+        ...         "algo": {"boundary": "released"}})
         ('fidelity-released',)
     """
     values = option_values(config)

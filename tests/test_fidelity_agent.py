@@ -59,8 +59,9 @@ def test_the_preset_turns_on_every_released_option_and_names_the_run():
     from qdrl_torchrl.plan import make_plan
 
     cfg = to_config(compose_cfg("+fidelity=released", "env=5x5", "arch=nn", "units=[256,128]", "seed=0"))
-    assert (cfg.arch.init, cfg.env.robot, cfg.env.cylinders, cfg.env.reset, cfg.eval.mode) == \
-        tuple(OPTIONS[k][1] for k in ("arch.init", "env.robot", "env.cylinders", "env.reset", "eval.mode"))
+    assert (cfg.arch.init, cfg.env.robot, cfg.env.cylinders, cfg.env.reset, cfg.eval.mode, cfg.algo.boundary) == \
+        tuple(OPTIONS[k][1] for k in ("arch.init", "env.robot", "env.cylinders", "env.reset", "eval.mode",
+                                      "algo.boundary"))
     plan = make_plan(cfg)
     assert plan.size == f"256x128-{PRESET_TOKEN}" and plan.eval_mode == "released"
     default = make_plan(to_config(compose_cfg("env=5x5", "arch=nn", "units=[256,128]", "seed=0")))
@@ -74,6 +75,7 @@ def test_the_preset_turns_on_every_released_option_and_names_the_run():
     (["env.robot=released", "env.physics=fast"], ("robot-released", "physics-fast")),
     (["env.reset=released"], ("reset-released",)),
     (["env.cylinders=sphere"], ("sphere",)),
+    (["algo.boundary=released"], ("boundary",)),
 ])
 def test_each_released_option_alone_has_a_token_of_its_own(overrides, expected):
     import dataclasses
