@@ -40,6 +40,14 @@ Run it with the reference venv's python (README.md)::
     python reference/run_released.py --world 5x5 --arch nn --size 256x128 --seeds 0-9 --jobs 2 \\
         --out runs/released --switch init=torch
 
+Checkpoints (``--checkpoint-every``, 1,000 iterations, at the next episode's end): the agent's
+networks, optimizer and counters and the replay buffer (TF-Agents' ``Checkpointer``) in
+``tf_checkpoint/``, the loop's state in ``resume.json``; the same command resumes a stopped run
+from them (both removed once the run is complete). A resumed run goes on from the same agent,
+buffer, counters and epsilon; its envs start afresh at rest and TF's random streams from a seed
+of the run and the iteration (TF cannot save them): the same run in distribution, not bit for
+bit. ``meta.json`` lists each resume.
+
 Progress: one line per evaluation that improves, and one every 30 s.
 """
 
@@ -51,6 +59,7 @@ import math
 import os
 import platform
 import shlex
+import shutil
 import subprocess
 import sys
 import time
@@ -71,6 +80,7 @@ SWITCHES = {
 }
 GOAL_REWARD = 10.0  # the released reward for reaching the goal (qturtle's builder)
 PROGRESS_EVERY_S = 30.0
+CHECKPOINT_EVERY = 1000  # iterations between checkpoints (taken at the first episode end after)
 
 
 class UsageError(Exception):
@@ -162,18 +172,27 @@ def run_name(world: str, arch: str, size: str, seed: int, switches: dict[str, st
 
 
 class Scalars:
-    """``scalars/<prefix>/<name>.csv``, lines ``step,value`` (the layout our CSV logger writes)."""
+    """``scalars/<prefix>/<name>.csv``, lines ``step,value`` (the layout our CSV logger writes).
 
-    def __init__(self, run_dir: Path):
+    ``resume_at``: a resumed run's checkpoint iteration; the lines logged after it are dropped and
+    the files continued."""
+
+    def __init__(self, run_dir: Path, resume_at: int | None = None):
         self.root = run_dir / "scalars"
         self._files: dict[str, object] = {}
+        self.mode = "w" if resume_at is None else "a"
+        if resume_at is None and self.root.is_dir():
+            shutil.rmtree(self.root)
+        for path in self.root.rglob("*.csv") if resume_at is not None else ():
+            kept = [ln for ln in path.read_text().splitlines() if ln and int(ln.split(",")[0]) <= resume_at]
+            path.write_text("".join(f"{ln}\n" for ln in kept))
 
     def log(self, name: str, value: float, step: int) -> None:
         f = self._files.get(name)
         if f is None:
             path = self.root / f"{name}.csv"
             path.parent.mkdir(parents=True, exist_ok=True)
-            f = self._files[name] = open(path, "w")
+            f = self._files[name] = open(path, self.mode)
         f.write(f"{int(step)},{float(value)!r}\n")
         f.flush()  # a run stopped midway keeps its curves
 
@@ -263,14 +282,25 @@ def train_one(args) -> int:
         print(f"{run_dir}: complete, skipped", flush=True)
         return 0
     run_dir.mkdir(parents=True, exist_ok=True)
-    for stale in ("summary.json",):
-        (run_dir / stale).unlink(missing_ok=True)
-    tf.keras.utils.set_random_seed(args.seed)
+    ckpt_dir, resume_file = run_dir / "tf_checkpoint", run_dir / "resume.json"
+    resume = json.loads(resume_file.read_text()) if resume_file.is_file() and ckpt_dir.is_dir() else None
+    if resume is not None and resume.get("run_name") != run_dir.name:
+        raise UsageError(f"{resume_file}: a checkpoint of {resume.get('run_name')!r}, not of {run_dir.name!r}")
+    if resume is None:
+        shutil.rmtree(ckpt_dir, ignore_errors=True)
+    # a resumed run's random streams go on from a seed of its own: TF's cannot be saved
+    tf.keras.utils.set_random_seed(args.seed if resume is None else args.seed + 7919 * resume["iteration"])
     import tf_agents
 
     (run_dir / "config.yaml").write_text(yaml.safe_dump(our_config(args.world, args.arch, args.size, args.seed,
                                                                    config, switches), sort_keys=False))
-    write_json(run_dir / "meta.json", {
+    meta_path = run_dir / "meta.json"
+    resumes = json.loads(meta_path.read_text()).get("resumes", []) if resume is not None else []
+    if resume is not None:
+        resumes.append({"iteration": resume["iteration"], "runner": git_commit(HERE),
+                        "at": datetime.now(timezone.utc).isoformat(timespec="seconds")})
+    write_json(meta_path, {
+        "resumes": resumes,
         "seed": args.seed, "run_name": run_dir.name, "command": shlex.join(sys.orig_argv),
         "started": datetime.now(timezone.utc).isoformat(timespec="seconds"), "host": platform.node(),
         "cpu": {"model": cpu_model()},
@@ -314,7 +344,14 @@ def train_one(args) -> int:
     agent.initialize()
     replay_buffer = tf_uniform_replay_buffer.TFUniformReplayBuffer(
         agent.collect_data_spec, batch_size=train_env.batch_size, max_length=config["RB_CAPACITY"])
-    initial_collect(replay_buffer, train_env, config["INITIAL_COLLECT"])
+    # a checkpoint: the agent's networks, optimizer and counter, and the replay buffer's contents
+    checkpointer = common.Checkpointer(ckpt_dir=str(ckpt_dir), max_to_keep=1, agent=agent,
+                                       replay_buffer=replay_buffer, global_step=train_step_counter)
+    if resume is None:
+        initial_collect(replay_buffer, train_env, config["INITIAL_COLLECT"])
+    else:
+        checkpointer.initialize_or_restore().assert_existing_objects_matched()
+        epsilon.epsilon = resume["epsilon"]
     batch_size = config["BATCH_SIZE"]
     if switches["prefetch"] == "on":
         iterator = iter(replay_buffer.as_dataset(num_parallel_calls=3, sample_batch_size=batch_size,
@@ -333,11 +370,15 @@ def train_one(args) -> int:
                 kept = draw if kept is None else tf.nest.map_structure(lambda a, b: tf.concat([a, b], 0), kept, draw)
             return tf.nest.map_structure(lambda t: t[:batch_size], kept)
     agent.train = common.function(agent.train)
-    agent.train_step_counter.assign(0)
+    if resume is None:
+        agent.train_step_counter.assign(0)
 
-    scalars = Scalars(run_dir)
-    t0_wall, t0_cpu = time.perf_counter(), time.process_time()
+    scalars = Scalars(run_dir, resume_at=None if resume is None else resume["iteration"])
+    spent = (0.0, 0.0) if resume is None else (resume["wall_s"], resume["cpu_s"])
+    t0_wall, t0_cpu = time.perf_counter() - spent[0], time.process_time() - spent[1]
     result = {"best": -math.inf, "best_at": 0, "best_goals": 0.0, "last": None}
+    if resume is not None:
+        result.update(resume["result"])
 
     # The greedy policy in graph mode (tf.function): the same argmax of the same network, several
     # times faster than eager calls. Only the greedy one: the collect policy reads epsilon from a
@@ -368,7 +409,7 @@ def train_one(args) -> int:
         return mean
 
     # training episodes' returns, from the driver's trajectories
-    episode = {"reward": 0.0, "count": 0, "ended": False}
+    episode = {"reward": 0.0, "count": 0 if resume is None else resume["episodes"], "ended": False}
 
     def watch(traj) -> None:
         if int(traj.step_type.numpy()[0]) == 2:  # the reset step after an episode's end
@@ -377,14 +418,26 @@ def train_one(args) -> int:
         if int(traj.next_step_type.numpy()[0]) == 2:
             episode["ended"] = True
 
-    evaluate(0)  # the release's evaluation before training (its threshold is not checked)
+    if resume is None:
+        evaluate(0)  # the release's evaluation before training (its threshold is not checked)
+    else:
+        print(f"{run_dir.name}: resuming at iteration {resume['iteration']} (envs restarted at rest)", flush=True)
     time_step = train_env.reset()
     policy_state = None
     collect_driver = dynamic_step_driver.DynamicStepDriver(
         train_env, agent.collect_policy, [replay_buffer.add_batch, watch], num_steps=config["COLLECT_STEPS"])
     losses, window_t0, line_t0 = [], time.perf_counter(), time.perf_counter()
-    solved_at, step = None, 0
-    for _ in range(config["N_ITERATIONS"]):
+    solved_at, step = None, int(agent.train_step_counter.numpy())
+    last_checkpoint = step
+
+    def save_checkpoint() -> None:
+        """Agent and buffer (TF-Agents' Checkpointer), then the loop's state: resume.json last."""
+        checkpointer.save(global_step=train_step_counter)
+        write_json(resume_file, {"run_name": run_dir.name, "iteration": step, "epsilon": epsilon(),
+                                 "result": result, "episodes": episode["count"],
+                                 "wall_s": time.perf_counter() - t0_wall, "cpu_s": time.process_time() - t0_cpu})
+
+    while step < config["N_ITERATIONS"]:
         time_step, policy_state = collect_driver.run(time_step, policy_state)
         experience = next_batch()
         if switches["loss_mean"] == "valid":
@@ -423,6 +476,10 @@ def train_one(args) -> int:
             break
         if step % config["DECAY_EVERY"] == 0:
             epsilon.decay()  # after the evaluation of the same iteration, as the release does
+        # at an episode's end (the next call resets the env), so a resume starts a fresh episode
+        if step - last_checkpoint >= args.checkpoint_every and bool(time_step.is_last().numpy()[0]):
+            save_checkpoint()
+            last_checkpoint = step
     train_env.close()
     eval_env.close()
     scalars.close()
@@ -439,6 +496,8 @@ def train_one(args) -> int:
         "wall_time_s": time.perf_counter() - t0_wall, "cpu_time_s": time.process_time() - t0_cpu,
         "eval_mode": "released",
     })
+    shutil.rmtree(ckpt_dir, ignore_errors=True)  # the run is complete: its summary says what it did
+    resume_file.unlink(missing_ok=True)
     print(f"{run_dir.name}: {'solved at ' + str(solved_at) if solved_at is not None else 'not solved'} "
           f"({time.perf_counter() - t0_wall:.0f} s)", flush=True)
     return 0
@@ -486,6 +545,8 @@ def main(argv: list[str] | None = None) -> int:
                         help="clone of qdrl-turtlebot-eval (default $QDRL_REFERENCE_HOME/qdrl-turtlebot-eval)")
     parser.add_argument("--released-env", type=Path, default=DEFAULT_HOME / "qdrl-turtlebot-env",
                         help="clone of qdrl-turtlebot-env (default $QDRL_REFERENCE_HOME/qdrl-turtlebot-env)")
+    parser.add_argument("--checkpoint-every", type=int, default=CHECKPOINT_EVERY,
+                        help=f"iterations between checkpoints (default {CHECKPOINT_EVERY})")
     parser.add_argument("--seed", type=int, default=None, help=argparse.SUPPRESS)  # one run, in this process
     args = parser.parse_args(argv)
     try:
@@ -508,7 +569,7 @@ def main(argv: list[str] | None = None) -> int:
         command = [sys.executable, __file__, "--world", args.world, "--arch", args.arch, "--size", args.size,
                    "--out", args.out, "--seed", str(seed), "--released-eval", str(args.released_eval),
                    "--released-env", str(args.released_env)]
-        command += [f"--switch={s}" for s in args.switch]
+        command += [f"--switch={s}" for s in args.switch] + ["--checkpoint-every", str(args.checkpoint_every)]
         if args.max_iterations is not None:
             command += ["--max-iterations", str(args.max_iterations)]
         return subprocess.run(command).returncode
