@@ -117,7 +117,6 @@ def episode_seeds(seed: int, n: int) -> list[int]:
     return seeds
 
 
-@torch.no_grad()
 def eval_env_count(mode: str, n_episodes: int) -> int:
     """How many env copies an evaluation of ``mode`` steps: one, or one per episode (``batched``)."""
     return n_episodes if mode == "batched" else 1
@@ -148,6 +147,7 @@ def run_episodes_in_turn(eval_envs: EvalEnvs, actor, *, n_episodes: int, max_ste
     return Episodes(*(torch.cat([getattr(e, f) for e in played]) for f in Episodes.__dataclass_fields__))
 
 
+@torch.no_grad()
 def run_episodes(eval_envs: EvalEnvs, actor, *, max_steps: int, seed: int) -> Episodes:
     """Play one greedy episode in each of ``eval_envs``, in lock-step; see the module docstring.
 

@@ -1,0 +1,73 @@
+"""docs/REPRODUCTION.md's fidelity results are what their logs in docs/results/fidelity/ give.
+
+Each row of the section's "Results so far" table that names a configuration of ours is
+recomputed from the kept logs (solved, mean, 95% interval) and compared with our 20 default runs
+of Table scaling (the difference with Welch's interval, Welch's and Mann-Whitney's p, by
+``compare_steps``); a row without logs, or a configuration with logs and no row, fails.
+"""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import pytest
+
+from qdrl_torchrl.analysis import compare_steps, load_sweep, mean_ci
+
+ROOT = Path(__file__).resolve().parents[1]
+RESULTS = ROOT / "docs" / "results"
+PAGE = (ROOT / "docs" / "REPRODUCTION.md").read_text(encoding="utf-8")
+#: a row's configuration (its option, as the page writes it) -> the analysis label of its runs
+LABELS = {"`arch.init=keras`": "(256;128) keras", "`algo.boundary=released`": "(256;128) boundary",
+          "`+fidelity=released`": "(256;128) fidelity-released"}
+
+
+def _section() -> str:
+    start = PAGE.index("## Why our runs need fewer steps than the paper's")
+    return PAGE[start:PAGE.index("\n## ", start + 3)]
+
+
+def _rows() -> dict[str, list[str]]:
+    table = _section()[_section().index("**Results so far**"):]
+    rows = {}
+    for line in table.splitlines():
+        cells = [c.strip() for c in line.strip().strip("|").split("|")]
+        if len(cells) >= 8 and cells[1] in LABELS:
+            rows[cells[1]] = cells
+    return rows
+
+
+def _num(text: str) -> float:
+    return float(text.replace(",", "").replace("+", ""))
+
+
+def _runs():
+    data = load_sweep([RESULTS / "fidelity", RESULTS / "scaling_5x5"])
+    runs = data.runs[(data.runs["status"] == "complete") & (data.runs["env"] == "5x5")]
+    return runs
+
+
+def test_every_kept_fidelity_configuration_has_its_row_and_each_row_its_logs():
+    runs = _runs()
+    kept = {label for label in runs["size_label"] if label in LABELS.values()}
+    rows = _rows()
+    assert kept == {LABELS[name] for name in rows}, (kept, sorted(rows))
+
+
+@pytest.mark.parametrize("name", sorted(_rows()))
+def test_a_fidelity_row_is_its_logs(name):
+    cells = _rows()[name]
+    runs = _runs()
+    mine = runs[runs["size_label"] == LABELS[name]]
+    ours = runs[runs["size_label"] == "(256;128)"]["steps"]
+    assert len(ours) == 20
+    assert cells[2] == f"{int(mine['solved'].sum())}/{len(mine)}"
+    mean, lo, hi = mean_ci(mine["steps"])
+    assert _num(cells[3]) == round(mean)
+    assert [_num(x) for x in re.findall(r"[\d,]+", cells[4])] == [round(lo), round(hi)]
+    c = compare_steps(mine["steps"], ours)
+    diff, diff_lo, diff_hi = (_num(x) for x in re.findall(r"[+-][\d,]+", cells[5]))
+    assert (diff, diff_lo, diff_hi) == (round(c["diff"]), round(c["diff_lo"]), round(c["diff_hi"]))
+    for cell, p in ((cells[6], c["welch_p"]), (cells[7], c["mw_p"])):
+        assert cell == ("< 0.001" if p < 0.001 else f"{p:.3f}"), (cell, p)
