@@ -25,6 +25,8 @@ __all__ = [
     "RES_TABLES",
     "SCALING_CONFIGS",
     "SCALING_PRINTED",
+    "PAPER_BUDGET",
+    "CLAIM_PAIRS",
     "DYN_STATS",
     "WALLCLOCK_S_PER_1K",
     "res_table",
@@ -164,6 +166,25 @@ SCALING_PRINTED: dict[tuple[str, str], dict[str, tuple[int, int]]] = {
     ("pqc3", "L=24"): {"3x3": (6850, 3146), "4x4": (14665, 6068), "5x5": (25757, 7334)},
     ("pqc3", "L=26"): {"3x3": (9515, 3347), "4x4": (15875, 5164), "5x5": (23635, 7535)},
 }
+
+#: The paper's budget of training iterations per static run (Sec. IV-B and Table hyper; an unsolved run counts
+#: as this many steps in Tables res3-res5).
+PAPER_BUDGET = 50_000
+
+#: The pairs of Table scaling's configurations that the paper's reading of it compares (Sec. V,
+#: "Static environments"), each ``(A, B)`` with A the one claimed (or tested) to need fewer steps:
+#: every circuit against every NN (the same number of parameters: (16;8), (16;16); ten times:
+#: (64;32); a hundred times: (256;128)), the larger NNs against the smaller, and the best PQC-3
+#: against the best PQC-1 ("especially PQC-3").
+CLAIM_PAIRS: list[tuple[tuple[str, str], tuple[str, str]]] = [
+    *[(pqc, nn) for pqc in SCALING_CONFIGS[4:] for nn in SCALING_CONFIGS[:4]],
+    (("nn", "(256;128)"), ("nn", "(64;32)")),
+    (("nn", "(16;16)"), ("nn", "(16;8)")),
+    (("pqc3", "L=24"), ("pqc1", "L=36")),
+    (("pqc3", "L=24"), ("pqc1", "L=39")),
+    (("pqc3", "L=26"), ("pqc1", "L=39")),
+    (("pqc3", "L=26"), ("pqc1", "L=36")),
+]
 
 #: Table dyn_stats (dynamic world, 10 seeds): arch -> (size_label, params, steps to best,
 #: reward mean, reward std, solved mean, solved std). Params from Sec. IV-B.
