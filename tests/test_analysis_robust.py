@@ -89,7 +89,7 @@ def test_probability_of_improvement_refuses_an_empty_or_nan_sample():
 def test_the_improvement_table_compares_the_papers_pairs_and_never_two_budgets():
     runs = pd.concat([_runs(A_STEPS, "nn", "(16;8)"), _runs(B_STEPS, "pqc1", "L=36"),
                       _runs([3000, 3000], "pqc3", "L=24", budget=3000)], ignore_index=True)
-    t = robust.improvement_table(runs, reps=100)
+    t = robust.improvement_statistics(runs, reps=100)
     # the paper's pairs among these: each circuit against NN (16;8), PQC-3 L=24 against PQC-1 L=36
     assert list(zip(t["a"], t["b"])) == [("PQC-1 L=36", "NN (16;8)"), ("PQC-3 L=24", "NN (16;8)"),
                                          ("PQC-3 L=24", "PQC-1 L=36")]
@@ -99,7 +99,7 @@ def test_the_improvement_table_compares_the_papers_pairs_and_never_two_budgets()
         assert t.iloc[i][["poi", "poi_lo", "poi_hi"]].isna().all()
         assert (t.iloc[i]["budget_a"], t.iloc[i]["budget_b"]) == (3000, 4000)
     # no pair of the paper's: every pair of the world
-    t = robust.improvement_table(pd.concat([_runs(A_STEPS, "nn", "(8;8)"), _runs(B_STEPS, "nn", "(32;32)")]),
+    t = robust.improvement_statistics(pd.concat([_runs(A_STEPS, "nn", "(8;8)"), _runs(B_STEPS, "nn", "(32;32)")]),
                                  reps=100)
     assert list(zip(t["a"], t["b"], t["claim"])) == [("NN (8;8)", "NN (32;32)", False)]
     assert t["poi"].iloc[0] == 6 / 16

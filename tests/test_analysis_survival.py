@@ -28,13 +28,13 @@ def test_kaplan_meier_of_a_cell_is_the_hand_computed_product():
     curve = survival.km_curves(_runs([1000, 2000, 3000, 4000]))
     assert list(curve["step"]) == [0, 1000, 2000, 3000, 4000]
     assert list(curve["solved_frac"]) == pytest.approx([0, 1 / 4, 1 / 2, 3 / 4, 3 / 4])
-    [row] = survival.km_table(_runs([1000, 2000, 3000, 4000])).to_dict("records")
+    [row] = survival.km_statistics(_runs([1000, 2000, 3000, 4000])).to_dict("records")
     assert (row["median"], row["solved_by_budget"], row["mean_counted"]) == (2000.0, 0.75, 2500.0)
 
 
 def test_the_median_and_its_interval_are_lifelines():
     steps, solved = [1000, 1500, 2000, 2000, 3500, 4000, 4000], [True] * 5 + [False] * 2
-    [row] = survival.km_table(_runs(steps)).to_dict("records")
+    [row] = survival.km_statistics(_runs(steps)).to_dict("records")
     km = KaplanMeierFitter().fit(steps, event_observed=solved)
     ci = median_survival_times(km.confidence_interval_)
     assert (row["median"], row["median_lo"], row["median_hi"]) == (km.median_survival_time_, *ci.iloc[0])
@@ -44,7 +44,7 @@ def test_the_median_and_its_interval_are_lifelines():
 
 
 def test_fewer_than_half_solved_puts_the_median_beyond_the_budget():
-    [row] = survival.km_table(_runs([1000, 4000, 4000])).to_dict("records")
+    [row] = survival.km_statistics(_runs([1000, 4000, 4000])).to_dict("records")
     assert math.isinf(row["median"]) and math.isinf(row["median_hi"])
     assert row["mean_counted"] == 3000.0  # the paper's way: a number, though two runs never solved
 
@@ -71,7 +71,7 @@ def test_the_log_rank_test_is_the_hand_computed_one_and_lifelines():
 def test_the_log_rank_table_tests_the_papers_pairs_within_one_budget():
     runs = pd.concat([_runs([1000, 2000, 3000, 4000], "nn", "(16;8)"), _runs([1000, 1000, 2000, 4000], "pqc1", "L=36"),
                       _runs([3000, 3000], "pqc3", "L=26", budget=3000)], ignore_index=True)
-    t = survival.logrank_table(runs)
+    t = survival.logrank_statistics(runs)
     assert list(zip(t["a"], t["b"])) == [("PQC-1 L=36", "NN (16;8)"), ("PQC-3 L=26", "NN (16;8)"),
                                          ("PQC-3 L=26", "PQC-1 L=36")]
     chi2, p = survival.logrank([1000, 1000, 2000, 4000], [1, 1, 1, 0], [1000, 2000, 3000, 4000], [1, 1, 1, 0])
@@ -87,4 +87,4 @@ def test_bad_samples_are_refused_with_what_was_expected():
     with pytest.raises(ValueError, match="in sample B; got steps"):
         survival.logrank([1], [True], [], [])
     with pytest.raises(ValueError, match="expected a confidence between 0 and 1 .*; got 1.5"):
-        survival.km_table(_runs([1000]), confidence=1.5)
+        survival.km_statistics(_runs([1000]), confidence=1.5)

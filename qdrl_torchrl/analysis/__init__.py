@@ -36,6 +36,9 @@ from .statistics import (
     variant_statistics,
     wallclock_statistics,
 )
+from .robust import aggregate_steps, improvement_statistics, performance_profiles, probability_of_improvement
+from .survival import km_curves, km_statistics, logrank, logrank_statistics
+from .budgets import budget_statistics, budget_summary, budget_warning
 from .tables import (
     Table,
     dyn_stats_comparison_table,
@@ -55,6 +58,9 @@ __all__ = [
     "best_configurations", "carry_forward", "compare_steps", "curve_band", "dynamic_statistics",
     "execution_statistics", "execution_variants", "mean_ci",
     "scaling_statistics", "step_statistics", "t_quantile", "variant_statistics", "wallclock_statistics",
+    "aggregate_steps", "improvement_statistics", "performance_profiles", "probability_of_improvement",
+    "km_curves", "km_statistics", "logrank", "logrank_statistics",
+    "budget_statistics", "budget_summary", "budget_warning",
     "Table", "dyn_stats_comparison_table", "dyn_stats_table", "executions_table", "results_comparison_table",
     "results_table", "scaling_comparison_table", "scaling_table", "variants_table", "wallclock_table",
     "build_report", "EmptySweepError",

@@ -25,6 +25,10 @@ def main(argv: list[str] | None = None) -> int:
     rp.add_argument("--out", required=True, help="output directory (created)")
     rp.add_argument("--include-incomplete", action="store_true",
                     help="keep runs without summary.json (curves only; no step statistics)")
+    rp.add_argument("--reps", type=int, default=2000,
+                    help="bootstrap resamples of the intervals, profiles and probabilities of improvement "
+                         "(default 2000; at least 10)")
+    rp.add_argument("--seed", type=int, default=0, help="seed of the bootstrap (default 0)")
     sp = sub.add_parser("summary", help="print how many runs load and why others were skipped")
     sp.add_argument("sweep_root", nargs="+")
     pp = sub.add_parser("plot", help="draw a run's learning curve (default: <run_dir>/curve.png)")
@@ -50,8 +54,11 @@ def main(argv: list[str] | None = None) -> int:
             data = load_sweep(args.sweep_root)
             print(data.describe(details=True))
             return 0 if len(data.runs) else 1
-        rep = build_report(args.sweep_root, args.out, include_incomplete=args.include_incomplete)
-    except EmptySweepError as e:
+        if args.command == "report" and args.reps < 10:
+            rp.error(f"--reps: expected at least 10 bootstrap resamples; got {args.reps}")
+        rep = build_report(args.sweep_root, args.out, include_incomplete=args.include_incomplete,
+                           reps=args.reps, seed=args.seed)
+    except (EmptySweepError, ValueError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 1
     except OSError as e:
@@ -64,6 +71,9 @@ def main(argv: list[str] | None = None) -> int:
               "can write to", file=sys.stderr)
         return 1
     print(rep.describe())
+    print(rep.budget)
+    for w in rep.warnings:
+        print(w)
     for r in rep.data.skipped.itertuples():
         print(f"  skipped {r.run_id}: {r.status}: {r.reason}")
     print(f"see {rep.out / 'report.md'}")

@@ -6,6 +6,8 @@
   configuration (lowest mean steps) of each architecture, one panel per static world.
 * :func:`plot_dynamic` -- Figure dyn_res: eval reward (left) and goals reached (right) over
   training in the dynamic world, mean and 95 % band over seeds (the goals band is clipped to 0..episodes).
+* :func:`plot_profiles` -- Figure profiles (beyond the paper): the fraction of runs solved by
+  step t per configuration with bootstrap bands (rliable's performance profiles).
 * :func:`plot_variants` -- Figure variants (beyond the paper): a circuit executed more than one
   way (exact values, finite shots, parameter shift, gate noise), the mean eval reward and band
   of each way, one panel per world and circuit.
@@ -28,7 +30,7 @@ import pandas as pd
 from .loading import ARCH_LABELS, ARCH_ORDER, STATIC_ENVS
 from .statistics import best_configurations, curve_band, execution_variants, order_configs
 
-__all__ = ["plot_box", "plot_best", "plot_dynamic", "plot_variants", "execution_variants", "save_figure", "scale_negative",
+__all__ = ["plot_box", "plot_best", "plot_dynamic", "plot_variants", "plot_profiles", "execution_variants", "save_figure", "scale_negative",
            "ARCH_COLORS"]
 
 #: One colour of matplotlib's default cycle per architecture, in the architectures' order.
@@ -199,5 +201,44 @@ def plot_variants(evals: pd.DataFrame, runs: pd.DataFrame, negative_scale: float
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7, loc="lower right")
     axes[0, 0].set_ylabel("mean eval reward" + (f" (negatives x{negative_scale:g})" if negative_scale != 1 else ""))
+    fig.tight_layout()
+    return fig
+
+
+def plot_profiles(profiles: pd.DataFrame) -> plt.Figure:
+    """Figure profiles (beyond the paper): the fraction of runs solved by training step t per
+    configuration, one panel per world, with the 95 % stratified-bootstrap bands, drawn by rliable's
+    ``plot_utils.plot_performance_profiles``. ``profiles``: :func:`.robust.performance_profiles`.
+    An unsolved run never counts as solved, so a curve ends at the cell's fraction solved by its
+    budget; a configuration trained for another budget than the rest of its world says so in its label."""
+    from rliable import plot_utils
+
+    envs = [e for e in STATIC_ENVS if e in set(profiles["env"])] + sorted(set(profiles["env"]) - set(STATIC_ENVS))
+    fig, axes = plt.subplots(1, max(len(envs), 1), squeeze=False, figsize=(5 * max(len(envs), 1), 3.8))
+    for ax, env in zip(axes[0], envs):
+        p = profiles[profiles["env"] == env]
+        cfgs = order_configs(p.drop_duplicates(["env", "arch", "size_label", "max_iterations"]).assign(params=np.nan))
+        several = p["max_iterations"].nunique() > 1
+        curves, bands, colours = {}, {}, {}
+        longest = p[p["max_iterations"] == p["max_iterations"].max()]
+        steps = longest[(longest["arch"] == longest["arch"].iloc[0])
+                        & (longest["size_label"] == longest["size_label"].iloc[0])]["step"].to_numpy(float)
+        for i, c in enumerate(cfgs.itertuples()):
+            g = p[(p["arch"] == c.arch) & (p["size_label"] == c.size_label) & (p["max_iterations"] == c.max_iterations)]
+            label = f"{ARCH_LABELS.get(c.arch, c.arch)} {c.size_label}" + (
+                f" (budget {int(c.max_iterations):,})" if several else "")
+            grid = np.interp(steps, g["step"], g["solved_frac"], right=np.nan)
+            curves[label] = grid
+            bands[label] = (np.interp(steps, g["step"], g["lo"], right=np.nan),
+                            np.interp(steps, g["step"], g["hi"], right=np.nan))
+            colours[label] = f"C{i % 10}"
+        plot_utils.plot_performance_profiles(curves, steps, performance_profile_cis=bands, ax=ax, colors=colours,
+                                             xlabel="training steps t", ylabel="fraction of runs solved by t",
+                                             labelsize="medium", ticklabelsize="small")
+        ax.set_title(env)
+        ax.legend(fontsize=7, loc="lower right")
+    if not envs:
+        axes[0, 0].text(0.5, 0.5, "no runs with a solve threshold", ha="center", va="center",
+                        transform=axes[0, 0].transAxes)
     fig.tight_layout()
     return fig

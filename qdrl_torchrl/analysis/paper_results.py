@@ -26,6 +26,7 @@ __all__ = [
     "SCALING_CONFIGS",
     "SCALING_PRINTED",
     "PAPER_BUDGET",
+    "PAPER_BUDGETS",
     "CLAIM_PAIRS",
     "DYN_STATS",
     "WALLCLOCK_S_PER_1K",
@@ -170,6 +171,8 @@ SCALING_PRINTED: dict[tuple[str, str], dict[str, tuple[int, int]]] = {
 #: The paper's budget of training iterations per static run (Sec. IV-B and Table hyper; an unsolved run counts
 #: as this many steps in Tables res3-res5).
 PAPER_BUDGET = 50_000
+#: The paper's budget per world (Table hyper): 100,000 in the dynamic world.
+PAPER_BUDGETS: dict[str, int] = {"3x3": PAPER_BUDGET, "4x4": PAPER_BUDGET, "5x5": PAPER_BUDGET, "dynamic": 100_000}
 
 #: The pairs of Table scaling's configurations that the paper's reading of it compares (Sec. V,
 #: "Static environments"), each ``(A, B)`` with A the one claimed (or tested) to need fewer steps:

@@ -5,10 +5,17 @@ Layout written by :func:`build_report` (``out``)::
     report.md                 index: what was loaded/skipped, every table, links to figures
     runs.csv, evals.csv       the tidy DataFrames (one row per run / per run and eval step)
     skipped.csv               run directories left out, with the reason
-    tables/<name>.md, .tex    res3 res4 res5 (+ _vs_paper), scaling (+ _vs_paper),
-                              dyn_stats (+ _vs_paper), wallclock, executions (PQC runs), variants
-                              (a circuit run more than one way) -- those the sweep has data for
-    figures/<name>.png, .pdf  box, best_20, dyn_res, variants
+    tables/<name>.md, .tex    budgets; res3 res4 res5 (+ _vs_paper), scaling (+ _vs_paper),
+                              aggregates, improvement, kaplan_meier, logrank (worlds with a solve
+                              threshold), returns, dyn_stats (+ _vs_paper), wallclock, executions
+                              (PQC runs), variants (a circuit run more than one way) -- those the
+                              sweep has data for
+    figures/<name>.png, .pdf  box, best_20, profiles, dyn_res, variants
+
+The report states the budget (``max_iterations``) of every configuration it reads and, when runs
+of a budget other than the paper's are set beside the paper, says so in one line (``Report.warnings``,
+the top of report.md, the command's output). Bootstrap intervals are seeded (``seed``): the same
+logs give the same report.
 """
 from __future__ import annotations
 
@@ -19,7 +26,7 @@ from pathlib import Path
 import matplotlib.pyplot as plt
 import pandas as pd
 
-from . import figures, statistics, tables
+from . import budgets, figures, robust, statistics, survival, tables
 from .loading import STATIC_ENVS, SweepData, load_sweep
 
 __all__ = ["EmptySweepError", "Report", "build_tables", "build_report"]
@@ -35,16 +42,22 @@ class Report:
     data: SweepData
     tables: dict[str, tables.Table] = field(default_factory=dict)
     files: list[Path] = field(default_factory=list)
+    budget: str = ""
+    warnings: list[str] = field(default_factory=list)
 
     def describe(self) -> str:
         return (f"{self.data.describe()}; wrote {len(self.tables)} tables and "
                 f"{sum(p.suffix == '.png' for p in self.files)} figures to {self.out}")
 
 
-def build_tables(data: SweepData) -> dict[str, tables.Table]:
-    """Every table the sweep has data for, keyed by name (see the module docstring)."""
+def build_tables(data: SweepData, reps: int = robust.REPS, seed: int = 0) -> dict[str, tables.Table]:
+    """Every table the sweep has data for, keyed by name (see the module docstring); ``reps`` and
+    ``seed``: the bootstrap's replications and seed (:mod:`.robust`)."""
     runs, evals = data.runs, data.evals
     out: dict[str, tables.Table] = {}
+    bs = budgets.budget_statistics(runs)
+    if len(bs):
+        out["budgets"] = tables.budgets_table(bs)
     stats = statistics.step_statistics(runs)
     for env in STATIC_ENVS:
         if len(stats) and (stats["env"] == env).any():
@@ -56,6 +69,12 @@ def build_tables(data: SweepData) -> dict[str, tables.Table]:
         sc = statistics.scaling_statistics(stats)
         out["scaling"] = tables.scaling_table(sc)
         out["scaling_vs_paper"] = tables.scaling_comparison_table(sc)
+    agg = robust.aggregate_steps(runs, reps=reps, seed=seed)
+    if len(agg):
+        out["aggregates"] = tables.aggregates_table(agg)
+        out["improvement"] = tables.improvement_table(robust.improvement_statistics(runs, reps=reps, seed=seed))
+        out["kaplan_meier"] = tables.kaplan_meier_table(survival.km_statistics(runs))
+        out["logrank"] = tables.logrank_table(survival.logrank_statistics(runs))
     dyn = statistics.dynamic_statistics(evals)
     if len(dyn):
         out["dyn_stats"] = tables.dyn_stats_table(dyn)
@@ -78,7 +97,7 @@ def _thresholds(runs: pd.DataFrame) -> dict[str, float]:
 
 
 def build_report(sweep_root: str | Path | Sequence[str | Path], out: str | Path,
-                 include_incomplete: bool = False) -> Report:
+                 include_incomplete: bool = False, reps: int = robust.REPS, seed: int = 0) -> Report:
     """Load ``sweep_root`` (one directory, or a list of them read as one sweep: see
     :func:`~qdrl_torchrl.analysis.loading.load_sweep`), write every table (Markdown + LaTeX) and
     figure (PNG + PDF) to ``out``.
@@ -99,7 +118,9 @@ def build_report(sweep_root: str | Path | Sequence[str | Path], out: str | Path,
         raise EmptySweepError(msg)
     out = Path(out)
     (out / "tables").mkdir(parents=True, exist_ok=True)
-    rep = Report(out=out, data=data)
+    rep = Report(out=out, data=data, budget=budgets.budget_summary(data.runs))
+    warning = budgets.budget_warning(data.runs)
+    rep.warnings = [warning] if warning else []
     files = rep.files
 
     data.runs.to_csv(out / "runs.csv", index=False)
@@ -107,7 +128,7 @@ def build_report(sweep_root: str | Path | Sequence[str | Path], out: str | Path,
     data.skipped.to_csv(out / "skipped.csv", index=False)
     files += [out / "runs.csv", out / "evals.csv", out / "skipped.csv"]
 
-    rep.tables = build_tables(data)
+    rep.tables = build_tables(data, reps=reps, seed=seed)
     for name, t in rep.tables.items():
         for ext, text in (("md", t.to_markdown()), ("tex", t.to_latex())):
             p = out / "tables" / f"{name}.{ext}"
@@ -123,6 +144,13 @@ def build_report(sweep_root: str | Path | Sequence[str | Path], out: str | Path,
             files += figures.save_figure(fig, fig_dir, name)
             plt.close(fig)
             made.append(name)
+    if len(stats):
+        profiles = robust.performance_profiles(data.runs, reps=reps, seed=seed)
+        if len(profiles):
+            fig = figures.plot_profiles(profiles)
+            files += figures.save_figure(fig, fig_dir, "profiles")
+            plt.close(fig)
+            made.append("profiles")
     variants = figures.plot_variants(data.evals, data.runs, thresholds=_thresholds(data.runs))
     if variants is not None:  # a circuit run with exact values and with shots or noise
         files += figures.save_figure(variants, fig_dir, "variants")
@@ -135,7 +163,8 @@ def build_report(sweep_root: str | Path | Sequence[str | Path], out: str | Path,
         plt.close(fig)
         made.append("dyn_res")
 
-    lines = [f"# Sweep report: {root}", "", data.describe() + ".", ""]
+    lines = [f"# Sweep report: {root}", "", data.describe() + ".", "", rep.budget + ".", ""]
+    lines += [*(f"**{w}**" for w in rep.warnings), ""] if rep.warnings else []
     if data.n_skipped:
         lines += ["## Skipped run directories", "", "| run | status | reason |", "|---|---|---|"]
         lines += [f"| {r.run_id} | {r.status} | {r.reason} |" for r in data.skipped.itertuples()]
@@ -148,7 +177,9 @@ def build_report(sweep_root: str | Path | Sequence[str | Path], out: str | Path,
         lines += [f"![{n}](figures/{n}.png) ([PDF](figures/{n}.pdf))" for n in made]
         lines.append("")
     lines += ["Bands: mean over seeds +/- Student-t 95% interval; runs that stopped early are "
-              "carried forward at their last evaluation. Negative rewards drawn x0.1 (as in the paper)."]
+              "carried forward at their last evaluation. Negative rewards drawn x0.1 (as in the paper). "
+              "Profiles: the fraction of runs solved by step t (an unsolved run is censored at its budget and "
+              f"never counts as solved) with 95% stratified-bootstrap bands ({reps:,} resamples, seed {seed})."]
     (out / "report.md").write_text("\n".join(lines) + "\n")
     files.append(out / "report.md")
     return rep

@@ -57,7 +57,7 @@ __all__ = [
     "pair_label",
     "aggregate_steps",
     "probability_of_improvement",
-    "improvement_table",
+    "improvement_statistics",
     "performance_profiles",
 ]
 
@@ -206,7 +206,7 @@ def pair_label(key: tuple[str, str]) -> str:
     return f"{ARCH_LABELS.get(key[0], key[0])} {key[1]}"
 
 
-def improvement_table(runs: pd.DataFrame, pairs: Sequence[tuple[tuple[str, str], tuple[str, str]]] | None = None,
+def improvement_statistics(runs: pd.DataFrame, pairs: Sequence[tuple[tuple[str, str], tuple[str, str]]] | None = None,
                       reps: int = REPS, confidence: float = 0.95, seed: int = 0) -> pd.DataFrame:
     """Probability of improvement P(A < B) with its interval for the pairs of :func:`cell_pairs`.
 

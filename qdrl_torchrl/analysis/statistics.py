@@ -134,10 +134,12 @@ def step_statistics(runs: pd.DataFrame, ddof: int = 0, success_fraction: float =
 
     Uses complete runs with a finite ``steps`` (static worlds). Columns: env, arch, arch_label,
     size_label, params, n_runs, n_solved, solved_frac, success (n_solved >= success_fraction *
-    n_runs), mean, median, min, max, std (with ``ddof``).
+    n_runs), mean, median, min, max, std (with ``ddof``), max_iterations (the configuration's
+    budget; NaN when its runs had different ones: such a configuration is ranked against none).
+    The mean and the other statistics count an unsolved run as its budget, as the paper does.
     """
     cols = ["env", "arch", "arch_label", "size_label", "params", "n_runs", "n_solved",
-            "solved_frac", "success", "mean", "median", "min", "max", "std"]
+            "solved_frac", "success", "mean", "median", "min", "max", "std", "max_iterations"]
     if runs.empty:
         return pd.DataFrame(columns=cols)
     r = runs[(runs["status"] == "complete") & runs["steps"].notna()]
@@ -154,15 +156,30 @@ def step_statistics(runs: pd.DataFrame, ddof: int = 0, success_fraction: float =
             "solved_frac": n_solved / n, "success": n_solved >= success_fraction * n - 1e-9,
             "mean": x.mean(), "median": float(np.median(x)), "min": x.min(), "max": x.max(),
             "std": float(x.std(ddof=ddof)) if n > ddof else math.nan,
+            "max_iterations": _one_budget(g),
         })
     return order_configs(pd.DataFrame(rows, columns=cols))
 
 
+def _one_budget(runs: pd.DataFrame) -> float:
+    """The runs' common ``max_iterations``; NaN if they differ (or the column is absent)."""
+    budgets = runs["max_iterations"].dropna().unique() if "max_iterations" in runs else []
+    return float(budgets[0]) if len(budgets) == 1 and runs["max_iterations"].notna().all() else math.nan
+
+
 def best_configurations(stats: pd.DataFrame) -> pd.DataFrame:
-    """The best configuration per (env, arch): the lowest mean training steps, ties by fewer params."""
+    """The best configuration per (env, arch): the lowest mean training steps, ties by fewer params.
+
+    Only configurations of one budget are ranked: the best among those with the most common
+    ``max_iterations`` of the (env, arch) (a configuration trained for fewer iterations is never
+    "best" against one trained for more, nor the other way round)."""
     if stats.empty:
         return stats.copy()
     s = stats.sort_values(["mean", "params"], kind="stable")
+    if "max_iterations" in s:
+        s = s[s["max_iterations"].notna()]
+        common = s.groupby(["env", "arch"])["max_iterations"].agg(lambda b: b.mode().max())
+        s = s[[b == common.get((e, a)) for e, a, b in zip(s["env"], s["arch"], s["max_iterations"])]]
     best = s.groupby(["env", "arch"], sort=False).head(1)
     return order_configs(best)
 

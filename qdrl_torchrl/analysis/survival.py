@@ -31,7 +31,7 @@ from .loading import ARCH_LABELS
 from .paper_results import CLAIM_PAIRS
 from .robust import cell_pairs, cells, pair_label
 
-__all__ = ["kaplan_meier", "km_table", "km_curves", "logrank", "logrank_table"]
+__all__ = ["kaplan_meier", "km_statistics", "km_curves", "logrank", "logrank_statistics"]
 
 
 def _check(confidence: float) -> None:
@@ -65,7 +65,7 @@ def _median_interval(km) -> tuple[float, float]:
     return float(ci.iloc[0, 0]), float(ci.iloc[0, 1])
 
 
-def km_table(runs: pd.DataFrame, confidence: float = 0.95) -> pd.DataFrame:
+def km_statistics(runs: pd.DataFrame, confidence: float = 0.95) -> pd.DataFrame:
     """One row per cell: the Kaplan-Meier median steps to solve with its interval, the fraction
     solved by the budget, and beside it the mean with unsolved runs counted as the budget.
 
@@ -118,7 +118,7 @@ def logrank(a_steps: Sequence[float], a_solved: Sequence[bool], b_steps: Sequenc
     return float(r.test_statistic), float(r.p_value)
 
 
-def logrank_table(runs: pd.DataFrame, pairs: Sequence[tuple[tuple[str, str], tuple[str, str]]] | None = None,
+def logrank_statistics(runs: pd.DataFrame, pairs: Sequence[tuple[tuple[str, str], tuple[str, str]]] | None = None,
                   confidence: float = 0.95) -> pd.DataFrame:
     """Log-rank tests for pairs of cells of the same world and budget (``pairs`` as in
     :func:`.robust.cell_pairs`: default the paper's pairs present, else every pair of a world's

@@ -29,6 +29,11 @@ __all__ = [
     "wallclock_table",
     "executions_table",
     "variants_table",
+    "aggregates_table",
+    "improvement_table",
+    "kaplan_meier_table",
+    "logrank_table",
+    "budgets_table",
     "RES_TABLE_NAMES",
 ]
 
@@ -124,10 +129,16 @@ def _cfg_cells(arch: str, size: str, params) -> list[str]:
     return [ARCH_LABELS.get(arch, arch), size if arch == "nn" else str(size), _fmt_int(params)]
 
 
-def _best_mask(df: pd.DataFrame, cols: Sequence[str], group: str = "arch") -> pd.DataFrame:
-    """True where the value is the minimum of its column within its group."""
+def _rank_groups(df: pd.DataFrame) -> list[str]:
+    """Rows ranked against each other: one architecture and one budget (a configuration whose runs
+    had different budgets, NaN, is ranked against none)."""
+    return ["arch", "max_iterations"] if "max_iterations" in df else ["arch"]
+
+
+def _best_mask(df: pd.DataFrame, cols: Sequence[str]) -> pd.DataFrame:
+    """True where the value is the minimum of its column within its architecture and budget."""
     mask = pd.DataFrame(False, index=df.index, columns=list(cols))
-    for _, g in df.groupby(group, sort=False):
+    for _, g in df.groupby(_rank_groups(df), sort=False):
         if len(g) < 2:  # nothing to compare with
             continue
         for c in cols:
@@ -141,7 +152,7 @@ def _marks(stats: pd.DataFrame) -> pd.Series:
     best = pd.Series(False, index=stats.index)
     if not stats.empty:
         s = stats.sort_values(["mean", "params"], kind="stable")
-        best.loc[s.groupby("arch", sort=False).head(1).index] = True
+        best.loc[s.groupby(_rank_groups(s), sort=False).head(1).index] = True
     marks = []
     for i, r in stats.iterrows():
         m = []
@@ -170,8 +181,9 @@ def results_table(stats: pd.DataFrame, env: str) -> Table:
             bold.append([False] * 4 + [bool(mask.loc[i, c]) for c in STEP_STATS] + [False])
             groups.append(r["arch"])
     cap = (f"Training steps to solve the {env} world per configuration (unsolved runs count as "
-           "max_iterations; std over runs with ddof=0). Bold: best of its architecture per "
-           "column (of two or more); best: lowest mean of its architecture; <75%: fewer than 75% of runs solved.")
+           "max_iterations, the budget; std over runs with ddof=0). Bold: best of its architecture and budget per "
+           "column (of two or more); best: lowest mean of its architecture and budget; <75%: fewer than 75% of "
+           "runs solved.")
     data = s.assign(mark=_marks(s).values) if not s.empty else s
     return Table(name, cap, headers, cells, bold, groups, data)
 
@@ -398,3 +410,108 @@ def variants_table(vs: pd.DataFrame) -> Table:
            "Mann-Whitney's two-sided p, and per solved run the circuit executions for learning and the shots "
            "in all (0: exact expectation values; –: not counted by every solved run).")
     return Table("variants", cap, headers, cells, bold, groups, vs)
+
+
+def _fmt_steps_interval(lo, hi) -> str:
+    """``12,000 to 18,500``; an end beyond the budget (inf) as ``beyond``."""
+    if lo is None or pd.isna(lo) or pd.isna(hi):
+        return "–"
+    end = lambda x: "beyond the budget" if math.isinf(float(x)) else _fmt_int(x)  # noqa: E731
+    return f"{end(lo)} to {end(hi)}"
+
+
+def _cell_cells(r) -> list[str]:
+    return [str(r["env"]), *_cfg_cells(r["arch"], r["size_label"], r["params"]), _fmt_int(r["max_iterations"]),
+            f"{int(r['n_solved'])}/{int(r['n_runs'])}"]
+
+
+_CELL_HEADERS = [("World", "World"), *_CFG_HEADERS, ("Budget", "Budget"), ("Solved", "Solved")]
+
+
+def aggregates_table(agg: pd.DataFrame) -> Table:
+    """IQM, median and mean of training steps with stratified-bootstrap intervals
+    (:func:`.robust.aggregate_steps`)."""
+    headers = [*_CELL_HEADERS, ("IQM", "IQM"), ("IQM 95% CI", "IQM 95\\% CI"), ("Median", "Median"),
+               ("Median 95% CI", "Median 95\\% CI"), ("Mean", "Mean"), ("Mean 95% CI", "Mean 95\\% CI")]
+    cells = [[*_cell_cells(r), *[v for m in ("iqm", "median", "mean")
+                                 for v in (_fmt_int(r[m]), _fmt_steps_interval(r[f"{m}_lo"], r[f"{m}_hi"]))]]
+             for _, r in agg.iterrows()]
+    cap = ("Training steps to solve per world and configuration: interquartile mean (IQM, the mean of the middle "
+           "50% of runs), median and mean, each with its 95% stratified-bootstrap interval (rliable, percentile "
+           "method). Unsolved runs are counted as the budget (censored: the run would have needed more), so where "
+           "a cell has unsolved runs these are lower bounds; see Table kaplan_meier.")
+    return Table("aggregates", cap, headers, cells, [[False] * len(headers) for _ in cells],
+                 [str(e) for e in agg["env"]], agg)
+
+
+def improvement_table(poi: pd.DataFrame) -> Table:
+    """Probability of improvement of pairs of configurations (:func:`.robust.improvement_statistics`)."""
+    headers = [("World", "World"), ("A", "A"), ("B", "B"), ("Paper's pair", "Paper's pair"), ("Budget", "Budget"),
+               ("P(A < B)", "P(A $<$ B)"), ("95% CI", "95\\% CI")]
+    cells = []
+    for _, r in poi.iterrows():
+        same = r["budget_a"] == r["budget_b"]
+        cells.append([str(r["env"]), str(r["a"]), str(r["b"]), "yes" if r["claim"] else "",
+                      _fmt_int(r["budget_a"]) if same else f"{_fmt_int(r['budget_a'])} vs {_fmt_int(r['budget_b'])}",
+                      _fmt_float(r["poi"]) if same else "not compared", _fmt_interval(r["poi_lo"], r["poi_hi"])])
+    cap = ("Probability of improvement: the probability that a run of A needs fewer training steps than a run of B "
+           "(ties, such as two runs unsolved at the budget, count half; 0.5: no difference), with its 95% "
+           "bootstrap interval (rliable; each sample resampled on its own). Paper's pair: a comparison the paper's "
+           "reading of Table scaling makes (Sec. V). Cells of different budgets are not compared.")
+    return Table("improvement", cap, headers, cells, [[False] * len(headers) for _ in cells],
+                 [str(e) for e in poi["env"]], poi)
+
+
+def _fmt_median(x, budget) -> str:
+    if x is None or pd.isna(x):
+        return "–"
+    return f"beyond {_fmt_int(budget)}" if math.isinf(float(x)) else _fmt_int(x)
+
+
+def kaplan_meier_table(km: pd.DataFrame) -> Table:
+    """Kaplan-Meier median steps to solve with its interval beside the paper's way of counting
+    (:func:`.survival.km_statistics`)."""
+    headers = [*_CELL_HEADERS, ("Solved by the budget (KM)", "Solved by the budget (KM)"),
+               ("Median steps (KM)", "Median steps (KM)"), ("95% CI", "95\\% CI"),
+               ("Mean, unsolved counted as the budget", "Mean, unsolved counted as the budget")]
+    cells = [[*_cell_cells(r), f"{100 * r['solved_by_budget']:.0f}%", _fmt_median(r["median"], r["max_iterations"]),
+              _fmt_steps_interval(r["median_lo"], r["median_hi"]), _fmt_int(r["mean_counted"])]
+             for _, r in km.iterrows()]
+    cap = ("Steps to solve as censored data: an unsolved run has needed more than its budget. Kaplan-Meier "
+           "(lifelines) fraction solved by the budget and median steps to solve, with the 95% interval where the "
+           "estimate's pointwise band (exponential Greenwood) crosses one half; \"beyond\": fewer than half the "
+           "runs solved within the budget. Last column: the mean as the paper computes it (Tables res3-res5), an "
+           "unsolved run counted as the budget.")
+    return Table("kaplan_meier", cap, headers, cells, [[False] * len(headers) for _ in cells],
+                 [str(e) for e in km["env"]], km)
+
+
+def logrank_table(lr: pd.DataFrame) -> Table:
+    """Log-rank tests of pairs of configurations (:func:`.survival.logrank_statistics`)."""
+    headers = [("World", "World"), ("A", "A"), ("B", "B"), ("Paper's pair", "Paper's pair"), ("Budget", "Budget"),
+               ("Median A (KM)", "Median A (KM)"), ("Median B (KM)", "Median B (KM)"), ("Chi-square", "$\\chi^2$"),
+               ("p", "$p$")]
+    cells = []
+    for _, r in lr.iterrows():
+        same = r["budget_a"] == r["budget_b"]
+        cells.append([str(r["env"]), str(r["a"]), str(r["b"]), "yes" if r["claim"] else "",
+                      _fmt_int(r["budget_a"]) if same else f"{_fmt_int(r['budget_a'])} vs {_fmt_int(r['budget_b'])}",
+                      _fmt_median(r["median_a"], r["budget_a"]), _fmt_median(r["median_b"], r["budget_b"]),
+                      _fmt_float(r["chi2"]) if same else "not compared", _fmt_p(r["p"])])
+    cap = ("Log-rank test (lifelines) of two configurations' fraction solved by step t, unsolved runs censored at "
+           "the budget: two-sided p of the chi-square statistic (1 degree of freedom). Cells of different budgets "
+           "are not compared.")
+    return Table("logrank", cap, headers, cells, [[False] * len(headers) for _ in cells],
+                 [str(e) for e in lr["env"]], lr)
+
+
+def budgets_table(budgets: pd.DataFrame) -> Table:
+    """The budget of every configuration read (:func:`.statistics.budget_statistics`)."""
+    headers = [("World", "World"), *_CFG_HEADERS, ("Runs", "Runs"), ("Budget", "Budget"),
+               ("Paper's budget", "Paper's budget")]
+    cells = [[str(r["env"]), *_cfg_cells(r["arch"], r["size_label"], r["params"]), str(int(r["n_runs"])),
+              str(r["budgets"]), _fmt_int(r["paper_budget"])] for _, r in budgets.iterrows()]
+    cap = ("Budget (max_iterations) of the runs of each configuration, beside the paper's (Table hyper: 50,000 "
+           "training steps in the static worlds, 100,000 in the dynamic one).")
+    return Table("budgets", cap, headers, cells, [[False] * len(headers) for _ in cells],
+                 [str(e) for e in budgets["env"]], budgets)
