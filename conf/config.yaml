@@ -39,3 +39,10 @@ hydra:
     subdir: .hydra-jobs/${hydra.job.num}
   job:
     chdir: false
+  help:
+    # train --help ends with every key of the typed schema and its comment (qdrl_torchrl/schema_help.py)
+    footer: |-
+      ${qdrl_schema_keys:}
+
+      Powered by Hydra (https://hydra.cc)
+      Use --hydra-help to view Hydra specific help

@@ -38,10 +38,10 @@ class ConfigError(ValueError):
 class EnvConfig:
     """The world: which gymnasium env, how long an episode lasts, when it counts as solved."""
 
-    name: str = MISSING
+    name: str = MISSING                       # the world: 3x3 | 4x4 | 5x5 | dynamic | frozenlake | cartpole | your own
     kind: str = MISSING                       # how to build it: training.environments.ENV_KINDS
-    gym_id: str = MISSING
-    max_episode_steps: int = 200
+    gym_id: str = MISSING                     # the registered gymnasium id (env=gym: your own env)
+    max_episode_steps: int = 200              # steps after which an episode is truncated
     solved_threshold: Optional[float] = None  # null: no solve criterion, the full budget runs
     progress_margin: float = 0.1              # Turtlebot reward: metres of progress per +0.1
 
@@ -62,20 +62,20 @@ class ArchConfig:
 class EpsilonConfig:
     """``eps = max(min, start * factor ** (iteration // every))`` (values: conf/algo/dqn.yaml)."""
 
-    start: float = MISSING
-    min: float = MISSING
-    factor: float = MISSING
-    every: int = MISSING
+    start: float = MISSING                    # epsilon at iteration 0
+    min: float = MISSING                      # the floor epsilon decays to
+    factor: float = MISSING                   # multiplied in every `every` iterations
+    every: int = MISSING                      # iterations between two decays
 
 
 @dataclass
 class LearningRates:
     """Adam learning rate per parameter group (NN weights; PQC input scaling, angles, output)."""
 
-    nn: float = MISSING
-    input_scale: float = MISSING
-    theta: float = MISSING
-    output_scale: float = MISSING
+    nn: float = MISSING                       # the NN's weights
+    input_scale: float = MISSING              # a PQC's input scaling
+    theta: float = MISSING                    # a PQC's rotation angles
+    output_scale: float = MISSING             # a PQC's output scaling
 
 
 @dataclass
@@ -83,10 +83,10 @@ class AlgoConfig:
     """Double DQN (values: conf/algo/dqn.yaml)."""
 
     eps: EpsilonConfig = field(default_factory=EpsilonConfig)
-    buffer_size: int = MISSING
-    batch_size: int = MISSING
-    target_update_every: int = MISSING
-    gamma: float = MISSING
+    buffer_size: int = MISSING                # replay buffer capacity (transitions)
+    batch_size: int = MISSING                 # transitions per gradient step
+    target_update_every: int = MISSING        # iterations between target-network copies
+    gamma: float = MISSING                    # discount factor
     lr: LearningRates = field(default_factory=LearningRates)
     loss: str = MISSING                       # training.components.LOSS_FUNCTIONS
 
@@ -96,8 +96,8 @@ class EvalConfig:
     """Greedy evaluation: ``episodes`` episodes every ``every`` iterations (and at iteration 0);
     values: conf/config.yaml."""
 
-    every: int = MISSING
-    episodes: int = MISSING
+    every: int = MISSING                      # iterations between greedy evaluations (and one at 0)
+    episodes: int = MISSING                   # episodes per evaluation
 
 
 @dataclass
@@ -106,7 +106,7 @@ class LoggerConfig:
     is ``tensorboard``, ``mlflow`` (TorchRL's ``get_logger``, where its package is installed) or
     ``module:function``, a factory of your own (training.components.make_loggers)."""
 
-    extra: List[str] = field(default_factory=list)
+    extra: List[str] = field(default_factory=list)  # tensorboard | mlflow | module:function
 
 
 @dataclass
@@ -116,8 +116,8 @@ class BufferConfig:
     the TD error counts) and ``beta`` (importance-weight exponent), unused by ``uniform``."""
 
     kind: str = "uniform"                     # training.components.BUFFER_KINDS
-    alpha: float = 0.6
-    beta: float = 0.4
+    alpha: float = 0.6                        # prioritized: how much the TD error counts
+    beta: float = 0.4                         # prioritized: importance-weight exponent
 
 
 @dataclass
@@ -133,16 +133,16 @@ class Config:
     eval: EvalConfig = field(default_factory=EvalConfig)
     # The paper's size per arch for the chosen world (conf/paper/<env>.yaml), read by conf/arch/.
     paper_sizes: Dict[str, Any] = field(default_factory=dict)
-    seed: Optional[int] = MISSING
+    seed: Optional[int] = MISSING             # null: drawn from the OS at start, logged in meta.json
     torch_threads: Any = MISSING              # N >= 1 | auto (training/threads.py)
-    device: str = MISSING
-    max_iterations: int = MISSING
-    init_random_frames: int = MISSING
-    log_every: int = MISSING
-    checkpoint_every: int = MISSING
+    device: str = MISSING                     # the learner's device: cpu | cuda
+    max_iterations: int = MISSING             # the budget: training iterations (the paper: 50,000 static)
+    init_random_frames: int = MISSING         # random-policy steps that fill the buffer first
+    log_every: int = MISSING                  # iterations between train/* and time/* scalars
+    checkpoint_every: int = MISSING           # iterations between checkpoints (and one at the end)
     progress: Any = MISSING                   # auto | true | false
-    out_dir: str = MISSING
-    run_dir: Optional[str] = MISSING
+    out_dir: str = MISSING                    # all runs go under this root
+    run_dir: Optional[str] = MISSING          # null: ${out_dir}/<env>-<arch>-<size>-seed<seed>
     # K >= 1: seeds seed..seed+K-1 trained side by side in one process (training/lockstep.py);
     # each writes the run directory of its seed. Only here (not in conf/): configs saved before
     # it existed compose unchanged.
@@ -153,6 +153,16 @@ class Config:
 
 
 ConfigStore.instance().store(name="schema", node=Config)
+
+
+def _schema_keys() -> str:
+    from qdrl_torchrl.schema_help import keys_help
+
+    return keys_help().replace("$", "$$")  # Hydra fills its help in as a string.Template
+
+
+# ``train --help`` lists every key with its comment above (conf/config.yaml's hydra.help.footer)
+OmegaConf.register_new_resolver("qdrl_schema_keys", _schema_keys, replace=True)
 
 
 # -- before composition: the command line ------------------------------------------------------

@@ -89,7 +89,7 @@ def main(argv: list[str] | None = None) -> dict:
 
     run_dir = args.run_dir
     try:  # config.yaml read and checked, the checkpoint checked against it (keys, shapes, world, specs)
-        cfg, plan, agent = load_agent(run_dir)
+        cfg, plan, agent, iteration = load_agent(run_dir)
     except ConfigError as exc:
         print(f"error: {exc}", file=sys.stderr)
         sys.exit(2)
@@ -106,7 +106,7 @@ def main(argv: list[str] | None = None) -> dict:
     result = evaluate(eval_env, agent.actor, n_episodes=episodes, max_steps=world.max_episode_steps, mode=mode,
                       seed=args.seed)
     eval_env.close()
-    print(f"{run_dir.name}: greedy reward {result.reward_mean:.3f} +- {result.reward_std:.3f} over {episodes} "
+    print(f"{run_dir.name}: checkpoint of iteration {iteration}: greedy reward {result.reward_mean:.3f} +- {result.reward_std:.3f} over {episodes} "
           f"episodes ({mode}); goal reached in {result.goals:.0f}; mean length {result.length_mean:.1f}")
     if args.out is not None:
         from qdrl_torchrl.envs.render import draw, write_animation
@@ -125,7 +125,8 @@ def main(argv: list[str] | None = None) -> dict:
         else:
             draw(world.name, args.out, actions, seed=args.seed)
             print(f"trajectory of {len(actions)} actions written to {args.out}")
-    return {"reward_mean": result.reward_mean, "reward_std": result.reward_std, "goals": result.goals}
+    return {"reward_mean": result.reward_mean, "reward_std": result.reward_std, "goals": result.goals,
+            "iteration": iteration}
 
 
 if __name__ == "__main__":

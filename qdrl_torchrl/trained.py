@@ -6,6 +6,8 @@
 ('3x3', 3)
 >>> td = run.qnet(TensorDict({"observation": torch.zeros(1, 3)}, [1]))  # doctest: +SKIP
 >>> run.expectations(torch.zeros(1, 3))                                # doctest: +SKIP
+>>> run.predict(np.zeros(3)), run.iteration                            # doctest: +SKIP
+(array(1), 1400)
 
 The run's ``config.yaml`` builds the network (the same plan as training: ``plan.make_plan``), and
 its ``checkpoint.pt`` is loaded after the checks that ``evaluate`` makes: tensors and plain values
@@ -18,6 +20,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
 import torch
 
 from qdrl_torchrl.config import ConfigError, to_config
@@ -35,7 +38,8 @@ class TrainedRun:
       ``"action_value"`` (one value per action); ``actor``: the greedy ``QValueActor`` around it;
     * ``circuit``: the PQC's ``CircuitSpec`` (None for the NN); ``network``: the bare ``nn.Module``
       (a ``ReuploadingPQC`` or an ``MLP``);
-    * ``meta`` and ``summary``: ``rundir.Meta`` and ``rundir.Summary`` (None for a run still going).
+    * ``meta`` and ``summary``: ``rundir.Meta`` and ``rundir.Summary`` (None for a run still going);
+    * ``iteration``: the training iteration the checkpoint was taken at (what ``evaluate`` scores).
     """
 
     run_dir: RunDir
@@ -46,6 +50,7 @@ class TrainedRun:
     agent: object
     meta: object
     summary: object
+    iteration: int | None = None
 
     @property
     def circuit(self):
@@ -71,15 +76,35 @@ class TrainedRun:
         with torch.no_grad():
             return self.network.expectations(x)
 
+    def predict(self, observation):
+        """Greedy actions (the largest Q-value) of observations: one ``(n_features,)`` or a batch
+        ``(B, n_features)``, a NumPy array, a tensor or a list; the actions come back as the same kind
+        (a NumPy ``int64`` array, or a tensor for a tensor) of shape ``()`` or ``(B,)``.
+
+        Refuses (``ValueError``, one line) an observation of another shape than the world's.
+        """
+        x = self._batch(observation)
+        with torch.no_grad():
+            actions = self.network(x).argmax(dim=-1)
+        if torch.as_tensor(observation).dim() == 1:
+            actions = actions[0]
+        return actions if isinstance(observation, torch.Tensor) else actions.cpu().numpy()
+
     def _batch(self, observation) -> torch.Tensor:
         param = next(self.network.parameters())
-        x = torch.as_tensor(observation, dtype=param.dtype, device=param.device)
+        x = torch.as_tensor(np.asarray(observation) if isinstance(observation, list) else observation,
+                            dtype=param.dtype, device=param.device)
+        n = self.plan.n_features
+        if x.dim() not in (1, 2) or x.shape[-1] != n:
+            raise ValueError(f"{self.run_dir.path}: expected an observation of shape ({n},) or a batch ({'B'}, {n}) "
+                             f"for the {self.config.env.name} world; got shape {tuple(x.shape)}")
         return x.unsqueeze(0) if x.dim() == 1 else x
 
 
 def load_agent(run_dir: Path):
-    """``(config, plan, agent)`` of ``run_dir``, its checkpoint checked and loaded
-    (``ConfigError``, one line, when something does not fit)."""
+    """``(config, plan, agent, iteration)`` of ``run_dir``, its checkpoint checked and loaded
+    (``ConfigError``, one line, when something does not fit); ``iteration``: the training
+    iteration the checkpoint was taken at."""
     from qdrl_torchrl.plan import make_plan
     from qdrl_torchrl.quiet import quiet_torchrl
     from qdrl_torchrl.training.checkpoint import load_checked, trained_on_of
@@ -101,17 +126,20 @@ def load_agent(run_dir: Path):
                    progress_margin=world.progress_margin)
     try:
         agent = build_agent(plan, env)
-        load_checked(rd.checkpoint_path, agent.loss_module, trained_on=trained_on_of(rd.path, env))
+        payload = load_checked(rd.checkpoint_path, agent.loss_module, trained_on=trained_on_of(rd.path, env))
     finally:
         env.close()
-    return config, plan, agent
+    iteration = (payload.get("loop") or {}).get("iteration")
+    if not isinstance(iteration, int) or isinstance(iteration, bool) or iteration < 0:
+        raise ConfigError(f"{rd.checkpoint_path}: expected the loop's iteration, an integer >= 0; got {iteration!r}")
+    return config, plan, agent, iteration
 
 
 def load_run(run_dir: str | Path) -> TrainedRun:
     """The trained run in ``run_dir``: typed config, trained Q-network (a ``TensorDictModule``
     ``"observation" -> "action_value"``), its ``CircuitSpec`` and the raw expectation values."""
     rd = RunDir(run_dir)
-    config, plan, agent = load_agent(rd.path)
+    config, plan, agent, iteration = load_agent(rd.path)
     agent.actor.eval()
     return TrainedRun(run_dir=rd, config=config, plan=plan, qnet=agent.actor.module[0], actor=agent.actor,
-                      agent=agent, meta=rd.read_meta(), summary=rd.read_summary())
+                      agent=agent, meta=rd.read_meta(), summary=rd.read_summary(), iteration=iteration)

@@ -170,3 +170,35 @@ def test_load_run_gives_the_trained_qnet_and_its_expectation_values(trained):
     assert torch.allclose(expectations.double(), reference, atol=1e-5)
     td = run.qnet(TensorDict({"observation": x}, batch_size=[5]))
     assert torch.allclose(td["action_value"], run.network.output_scale.detach() * expectations, atol=1e-6)
+
+
+def test_evaluate_names_the_iteration_of_the_checkpoint_it_scores(trained, tmp_path, monkeypatch, capfd):
+    run_dir, summary = trained
+    proc = run_in_process("qdrl_torchrl.evaluate", f"run_dir={run_dir}", "episodes=1", cwd=tmp_path,
+                          monkeypatch=monkeypatch, capfd=capfd)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.startswith(f"3x3-pqc1-L12-seed4: checkpoint of iteration {summary['iterations']}: greedy reward ")
+    assert summary["iterations"] == 50
+
+
+def test_predict_takes_a_numpy_or_tensor_observation_and_gives_the_greedy_actions(trained):
+    import torch
+
+    import qdrl_torchrl
+
+    run_dir, summary = trained
+    run = qdrl_torchrl.load_run(run_dir)
+    assert run.iteration == summary["iterations"] == 50
+    x = np.random.default_rng(0).uniform(-1, 1, size=(6, 3)).astype(np.float32)
+    expected = run.q_values(torch.as_tensor(x)).argmax(dim=-1)
+    actions = run.predict(x)
+    assert isinstance(actions, np.ndarray) and actions.dtype == np.int64 and actions.shape == (6,)
+    assert actions.tolist() == expected.tolist()
+    one = run.predict(x[2])
+    assert isinstance(one, np.ndarray) and one.shape == () and int(one) == int(expected[2])
+    assert run.predict(x[2].tolist()) == one  # a plain list, as an env of another library may give
+    t = run.predict(torch.as_tensor(x))
+    assert isinstance(t, torch.Tensor) and torch.equal(t, expected)
+    with pytest.raises(ValueError, match=r"expected an observation of shape \(3,\) or a batch \(B, 3\) for the 3x3 "
+                                         r"world; got shape \(2, 5\)"):
+        run.predict(np.zeros((2, 5)))

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import stat
 import subprocess
 import sys
@@ -186,8 +187,10 @@ def test_progress_lines_in_a_log_and_a_bar_from_the_first_random_step(tmp_path, 
     proc = run_module("qdrl_torchrl.train", *TINY, f"out_dir={out}", "progress=auto", cwd=tmp_path, timeout=300)
     assert proc.returncode == 0, proc.stderr
     lines = [ln for ln in proc.stderr.splitlines() if ln.startswith("iteration ")]
-    assert lines[-1].startswith("iteration 40/40 (100%): ") and "steps/s, eps 1.000, last eval reward " in lines[-1]
-    assert 10 <= len(lines) <= 21
+    assert re.fullmatch(r"iteration 40/40 \(100%\): [0-9.e+]+ steps/s, eps 1\.000, last eval reward -?[0-9.]+, "
+                        r"ETA 0:00:00", lines[-1]), lines
+    # one line every 30 s (tests/test_training_progress.py) and one at the end: a run of seconds prints one
+    assert len(lines) == 1, lines
     assert proc.stderr.index("random warm-up: 64 steps") < proc.stderr.index(lines[0])
     run(compose_cfg(*TINY, f"out_dir={tmp_path / 'bar'}", "progress=true"))
     err = capsys.readouterr().err

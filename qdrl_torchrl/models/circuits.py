@@ -383,11 +383,11 @@ class CircuitFields:
     n_qubits: Optional[int] = None  # null: one qubit per feature
     features: Any = "qubit"         # a FEATURE_RULES rule or an (L, Q, n_enc) nested list
     activation: str = "atan"        # atan | identity
-    trainable_input_scale: bool = True
+    trainable_input_scale: bool = True  # train input_scale (else it stays all ones)
     variational: str = "xyz"        # axes of every qubit's variational block
     entangler: Any = "ring"         # an ENTANGLER_PRESETS name or a list of [gate, q0, q1]
     entangler_gate: str = "cz"      # cz | cnot | swap (for a preset entangler)
-    initial_block: bool = True
+    initial_block: bool = True      # U_ent U_var(theta_0) first (the paper's layer 0)
 
 
 def circuit_from_config(

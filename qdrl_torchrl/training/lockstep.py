@@ -57,7 +57,7 @@ from qdrl_torchrl.training import checkpoint as ckpt
 from qdrl_torchrl.training.components import make_actor, make_collector, make_loss, make_optimizer, make_target_updater
 from qdrl_torchrl.training.environments import ResetSnapshot, make_eval_env, make_gym_env
 from qdrl_torchrl.training.evaluation import EvalResult, Episodes, episode_seeds, eval_seed, play_episodes, result_of
-from qdrl_torchrl.training.loop import LINES_EVERY, Clock, LoopState, log_window, seed_everything, summary_of
+from qdrl_torchrl.training.loop import Clock, LoopState, ProgressLines, log_window, seed_everything, summary_of
 from qdrl_torchrl.training.schedule import epsilon_at
 from qdrl_torchrl.training.signals import Interrupted, StopRequest
 
@@ -560,7 +560,7 @@ def train_group(plans: list[RunPlan], command: str | None = None, on_done=None, 
     clock = Clock.going_on_from(state0)
     stop = StopRequest()
     results: list[dict | None] = [None] * n_members
-    line_every = max(1, round(LINES_EVERY * cfg.max_iterations))
+    progress = ProgressLines(cfg.max_iterations)
 
     def active() -> list[int]:
         return [k for k, m in enumerate(members) if not m.done]
@@ -627,6 +627,7 @@ def train_group(plans: list[RunPlan], command: str | None = None, on_done=None, 
                     check_deterministic(0)
             group.policy.random = False
             window_t0 = time.perf_counter()
+            progress.start(members[active()[0]].state.iteration)
             while active():
                 iteration = members[active()[0]].state.iteration
                 t0 = time.perf_counter()
@@ -665,10 +666,14 @@ def train_group(plans: list[RunPlan], command: str | None = None, on_done=None, 
                 for k in active():
                     if members[k].state.solved or iteration >= cfg.max_iterations:
                         finish(k)
-                if cfg.progress is not False and (iteration % line_every == 0 or not active()):
-                    print(f"lockstep group of {n_members}: iteration {iteration}/{cfg.max_iterations}, "
-                          f"{n_members - len(active())} done, eps {float(group.policy.eps):.3f}", file=sys.stderr,
-                          flush=True)
+                if cfg.progress is not False and (progress.due() or not active()):
+                    # the members still training (all of them once the group is done)
+                    last = [members[k].state.last_eval_reward for k in active()] or [
+                        m.state.last_eval_reward for m in members]
+                    print(f"lockstep group of {n_members}: " + progress.line(
+                        iteration, f"{n_members - len(active())} done, eps {float(group.policy.eps):.3f}, "
+                                   f"last eval reward {sum(last) / len(last):.2f} (members' mean)"),
+                          file=sys.stderr, flush=True)
                 if not active():
                     break
                 if n_members >= 4 and len(active()) <= COMPACT_WHEN * n_members:

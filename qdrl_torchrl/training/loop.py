@@ -5,12 +5,13 @@ epsilon schedule -> evaluate (every ``eval.every``) -> log -> checkpoint (at epi
 
 SIGINT, SIGTERM and SIGUSR2 stop the loop after the iteration in progress, with a checkpoint (``signals``).
 Progress: a tqdm bar on a terminal from the first random step, else (``progress=auto`` in a
-batch job's log) one plain line every few percent.
+batch job's log) one plain line every 30 s of wall-clock (:class:`ProgressLines`).
 """
 
 from __future__ import annotations
 
 import dataclasses
+import datetime
 import random
 import sys
 import time
@@ -42,7 +43,43 @@ from qdrl_torchrl.rundir import CHECKPOINT, ScalarLogger, add_to_meta, record_re
 from qdrl_torchrl.training.schedule import epsilon_at
 from qdrl_torchrl.training.signals import Interrupted, StopRequest
 
-LINES_EVERY = 0.05  # plain progress lines: every 5 % of the budget
+LINE_EVERY_S = 30.0  # plain progress lines (a log file, a batch job): one every 30 s of wall-clock
+
+
+class ProgressLines:
+    """Plain progress lines for a log: :meth:`due` once every ``every_s`` seconds of ``clock``,
+    :meth:`line` the text: iteration of the budget, rate since the last line, the caller's details
+    (epsilon, last evaluation) and the time left at the rate since :meth:`start`.
+
+    >>> t = iter([0.0, 0.0, 10.0, 31.0, 31.0])
+    >>> p = ProgressLines(1000, clock=lambda: next(t))
+    >>> p.start(0); p.due(), p.due()
+    (False, True)
+    >>> p.line(310, "eps 0.500")
+    'iteration 310/1000 (31%): 10 steps/s, eps 0.500, ETA 0:01:09'
+    """
+
+    def __init__(self, total: int, every_s: float = LINE_EVERY_S, clock=time.monotonic):
+        self.total, self.every_s, self.clock = total, every_s, clock
+        self.start(0)
+
+    def start(self, iteration: int) -> None:
+        """The rate and the ETA count from here (after the random warm-up, or at a resume)."""
+        self.t0 = self.last_t = self.clock()
+        self.it0 = self.last_it = iteration
+
+    def due(self) -> bool:
+        return self.clock() - self.last_t >= self.every_s
+
+    def line(self, iteration: int, details: str) -> str:
+        now = self.clock()
+        rate = (iteration - self.last_it) / max(now - self.last_t, 1e-9)
+        overall = (iteration - self.it0) / max(now - self.t0, 1e-9)
+        left = self.total - iteration
+        eta = str(datetime.timedelta(seconds=round(left / overall))) if overall > 0 else "unknown"
+        self.last_t, self.last_it = now, iteration
+        return (f"iteration {iteration}/{self.total} ({100 * iteration / max(self.total, 1):.0f}%): "
+                f"{rate:.3g} steps/s, {details}, ETA {eta}")
 
 
 @dataclass
@@ -190,7 +227,7 @@ def train(plan: RunPlan, command: str | None = None) -> dict:
                initial=0 if payload is None else state.iteration, disable=not show_progress(cfg.progress),
                desc="random" if payload is None else "train", unit="it", dynamic_ncols=True, file=sys.stderr)
     lines = show_progress_lines(cfg.progress)
-    line_every = max(1, round(LINES_EVERY * cfg.max_iterations))
+    progress = ProgressLines(cfg.max_iterations)
 
     def run_eval(iteration: int) -> None:
         t0 = time.perf_counter()
@@ -209,17 +246,11 @@ def train(plan: RunPlan, command: str | None = None) -> dict:
             logger.log_scalar(f"eval/{name}", value, step=iteration)
 
     clock = Clock.going_on_from(state)
-    line_t0, line_it0 = time.perf_counter(), state.iteration
+    progress.start(state.iteration)
 
     def progress_line() -> None:
-        nonlocal line_t0, line_it0
-        now = time.perf_counter()
-        rate = (state.iteration - line_it0) / max(now - line_t0, 1e-9)
-        print(f"iteration {state.iteration}/{cfg.max_iterations} "
-              f"({100 * state.iteration / cfg.max_iterations:.0f}%): {rate:.3g} steps/s, "
-              f"eps {float(egreedy.eps):.3f}, last eval reward {state.last_eval_reward:.2f}",
-              file=sys.stderr, flush=True)
-        line_t0, line_it0 = now, state.iteration
+        print(progress.line(state.iteration, f"eps {float(egreedy.eps):.3f}, last eval reward "
+                                             f"{state.last_eval_reward:.2f}"), file=sys.stderr, flush=True)
 
     try:
         with stop:
@@ -234,7 +265,7 @@ def train(plan: RunPlan, command: str | None = None) -> dict:
                                        "deterministic, so evaluating one episode for ten would be wrong")
                 bar.reset(total=cfg.max_iterations)
                 bar.set_description("train")
-                line_t0 = time.perf_counter()
+                progress.start(state.iteration)
 
             window_t0 = time.perf_counter()
             while state.iteration < cfg.max_iterations and not state.solved:
@@ -271,8 +302,7 @@ def train(plan: RunPlan, command: str | None = None) -> dict:
                                     refresh=False)
                     state.window_loss, state.window_it0, window_t0 = [], state.iteration, now
                 bar.update(1)
-                if lines and (state.iteration % line_every == 0 or state.solved
-                              or state.iteration == cfg.max_iterations):
+                if lines and (progress.due() or state.solved or state.iteration == cfg.max_iterations):
                     progress_line()
                 # Periodic checkpoints where the env was just reset (nothing to replay on resume);
                 # starting the search checkpoint_every - max_episode_steps after the last one keeps
