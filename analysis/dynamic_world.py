@@ -17,8 +17,9 @@
 # # Dynamic world
 #
 # Table dyn_stats and Figure dyn_res of Hohenfeld et al. (IEEE Access 2024) from a sweep's logs,
-# beside the paper's numbers. The sweep root comes from `QDRL_SWEEP_ROOT` (default `runs/`,
-# relative to the repository root); nothing is written.
+# beside the paper's numbers. The sweep roots come from `QDRL_SWEEP_ROOT` (default `runs/`,
+# relative to the repository root; several separated by `:`, read as one sweep); nothing is
+# written.
 
 # %%
 # %matplotlib inline
@@ -33,7 +34,7 @@ from qdrl_torchrl.analysis import (
     dyn_stats_table,
     dynamic_statistics,
     load_sweep,
-    notebook_sweep_root,
+    notebook_sweep_roots,
     wallclock_statistics,
     wallclock_table,
 )
@@ -42,13 +43,14 @@ from qdrl_torchrl.analysis import figures
 pd.set_option("display.width", 200)
 pd.set_option("display.max_columns", 40)
 
-ROOT = notebook_sweep_root()  # $QDRL_SWEEP_ROOT, else runs/ (relative: the repo root's)
-print("sweep root:", ROOT.resolve())
+ROOTS = notebook_sweep_roots()  # $QDRL_SWEEP_ROOT (several: os.pathsep between), else runs/
+print("sweep root:", ", ".join(str(r.resolve()) for r in ROOTS))
+MISSING = [r for r in ROOTS if not r.is_dir()]
 
 # %%
-data = load_sweep(ROOT) if ROOT.is_dir() else None
+data = load_sweep(ROOTS) if not MISSING else None
 if data is None:
-    print(f"{ROOT} is not a directory: set QDRL_SWEEP_ROOT to a sweep root")
+    print(f"{', '.join(map(str, MISSING))}: not a directory: set QDRL_SWEEP_ROOT to sweep roots")
     evals = pd.DataFrame(columns=["env"])
 else:
     print(data.describe())

@@ -18,10 +18,12 @@
 #
 # Tables res3, res4, res5 and scaling, Figures box and best_20, and the wall-clock table of
 # Hohenfeld et al. (IEEE Access 2024), computed from a sweep's logs with `qdrl_torchrl.analysis`,
-# each beside the paper's published numbers.
+# each beside the paper's published numbers; then the statistics the paper does not give: IQM
+# with stratified-bootstrap intervals, probability of improvement and performance profiles
+# (rliable), Kaplan-Meier medians and log-rank tests (lifelines).
 #
-# The sweep root comes from the environment variable `QDRL_SWEEP_ROOT` (default `runs/`,
-# relative to the repository root). Nothing is written; everything is displayed. The same output
+# The sweep roots come from the environment variable `QDRL_SWEEP_ROOT` (default `runs/`,
+# relative to the repository root; several separated by `:`, read as one sweep). Nothing is written; everything is displayed. The same output
 # as files: `python -m qdrl_torchrl.analysis report <sweep_root> --out <dir>`.
 
 # %%
@@ -32,9 +34,16 @@ import pandas as pd
 from IPython.display import Markdown, display
 
 from qdrl_torchrl.analysis import (
+    aggregate_steps,
     best_configurations,
+    budget_summary,
+    budget_warning,
+    improvement_statistics,
+    km_statistics,
+    logrank_statistics,
+    performance_profiles,
     load_sweep,
-    notebook_sweep_root,
+    notebook_sweep_roots,
     results_comparison_table,
     results_table,
     scaling_comparison_table,
@@ -44,13 +53,14 @@ from qdrl_torchrl.analysis import (
     wallclock_statistics,
     wallclock_table,
 )
-from qdrl_torchrl.analysis import figures
+from qdrl_torchrl.analysis import figures, tables
 
 pd.set_option("display.width", 200)
 pd.set_option("display.max_columns", 40)
 
-ROOT = notebook_sweep_root()  # $QDRL_SWEEP_ROOT, else runs/ (relative: the repo root's)
-print("sweep root:", ROOT.resolve())
+ROOTS = notebook_sweep_roots()  # $QDRL_SWEEP_ROOT (several: os.pathsep between), else runs/
+print("sweep root:", ", ".join(str(r.resolve()) for r in ROOTS))
+MISSING = [r for r in ROOTS if not r.is_dir()]
 
 # %% [markdown]
 # ## Load the runs
@@ -58,11 +68,13 @@ print("sweep root:", ROOT.resolve())
 # `summary.json` (incomplete or crashed) and unreadable ones are skipped and listed.
 
 # %%
-data = load_sweep(ROOT) if ROOT.is_dir() else None
+data = load_sweep(ROOTS) if not MISSING else None
 if data is None:
-    print(f"{ROOT} is not a directory: set QDRL_SWEEP_ROOT to a sweep root")
+    print(f"{', '.join(map(str, MISSING))}: not a directory: set QDRL_SWEEP_ROOT to sweep roots")
 else:
     print(data.describe())
+    print(budget_summary(data.runs))
+    print(budget_warning(data.runs) or "every budget is the paper's")
     display(data.skipped)
     static = data.runs[data.runs["env"].isin(["3x3", "4x4", "5x5"])]
     display(static.groupby(["env", "arch", "size_label"], sort=False).size().rename("runs").to_frame())
@@ -119,3 +131,29 @@ if len(stats):
 # %%
 if data is not None and len(data.runs):
     display(Markdown(wallclock_table(wallclock_statistics(data.runs)).to_markdown()))
+
+# %% [markdown]
+# ## Beyond the paper: IQM, probability of improvement, performance profiles (rliable)
+# Interquartile mean, median and mean of training steps with 95 % stratified-bootstrap
+# intervals; unsolved runs count as the budget, a censored value (the run needed more), so
+# these are lower bounds where a cell has unsolved runs. P(A < B): the probability that a run of
+# A needs fewer steps than a run of B, for the paper's pairs of Sec. V. Profiles: the fraction of
+# runs solved by step t.
+
+# %%
+if len(stats):
+    display(Markdown(tables.aggregates_table(aggregate_steps(data.runs)).to_markdown()))
+    display(Markdown(tables.improvement_table(improvement_statistics(data.runs)).to_markdown()))
+    fig = figures.plot_profiles(performance_profiles(data.runs))
+    display(fig)
+    plt.close(fig)
+
+# %% [markdown]
+# ## Beyond the paper: Kaplan-Meier and log-rank (lifelines)
+# Steps to solve as censored data: the median with its interval ("beyond" the budget when fewer
+# than half the runs solve), beside the paper's mean with unsolved runs counted as the budget.
+
+# %%
+if len(stats):
+    display(Markdown(tables.kaplan_meier_table(km_statistics(data.runs)).to_markdown()))
+    display(Markdown(tables.logrank_table(logrank_statistics(data.runs)).to_markdown()))

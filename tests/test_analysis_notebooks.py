@@ -58,7 +58,11 @@ def test_static_notebook_on_fixture(sweep):
     assert "23 runs loaded" in out
     assert "**Table res3.**" in out and "**1,250**" in out and "**Table scaling_vs_paper.**" in out
     assert "no complete 5x5 runs" in out
-    assert out.count("<image/png>") == 2  # Figures box and best_20
+    assert out.count("<image/png>") == 3  # Figures box, best_20 and profiles
+    assert "**Table aggregates.**" in out and "**Table improvement.**" in out
+    assert "**Table kaplan_meier.**" in out and "**Table logrank.**" in out
+    assert ("warning: runs compared with the paper at another budget: 3x3 and 4x4 trained for 4,000 iterations, "
+            "the paper's 50,000; dynamic trained for 1,000 iterations, the paper's 100,000") in out
 
 
 def test_dynamic_notebook_on_fixture(sweep):
@@ -79,3 +83,17 @@ def test_py_and_ipynb_are_paired(name):
     nb = nbformat.read(NB_DIR / f"{name}.ipynb", as_version=4)
     src = lambda n: [(c.cell_type, c.source.strip()) for c in n.cells]  # noqa: E731
     assert src(py) == src(nb), f"analysis/{name}.py and .ipynb differ: run `jupytext --sync analysis/{name}.py`"
+
+
+def test_the_notebooks_read_several_roots_as_one_sweep(tmp_path):
+    static = make_fixture_sweep(tmp_path / "static", dynamic=False)
+    dynamic = make_fixture_sweep(tmp_path / "dynamic", static=False)
+    roots = os.pathsep.join([str(static), str(dynamic)])
+    out = "\n".join(run_notebook("static_worlds", roots))
+    assert f"sweep root: {static.resolve()}, {dynamic.resolve()}" in out
+    assert "23 runs loaded" in out and "**Table res3.**" in out
+    out = "\n".join(run_notebook("dynamic_world", roots))
+    assert "5 dynamic-world runs, 25 evaluations" in out
+    missing = tmp_path / "nope"
+    out = "\n".join(run_notebook("dynamic_world", os.pathsep.join([str(dynamic), str(missing)])))
+    assert f"{missing}: not a directory: set QDRL_SWEEP_ROOT to sweep roots" in out

@@ -43,6 +43,18 @@ def test_the_median_and_its_interval_are_lifelines():
     assert list(curve["lo"]) == list(km.confidence_interval_cumulative_density_.iloc[:, 0])
 
 
+def test_the_median_is_the_first_step_with_half_the_runs_solved_whatever_the_rounding():
+    # 10 of the 20 runs solved by 1,000: S = 19/20 * 18/19 * ... * 10/11 = 1/2, which the product
+    # rounds to 0.5000000000000002; lifelines' own median then moves on to the 11th run
+    steps = list(range(100, 2100, 100))
+    km = KaplanMeierFitter().fit(steps, event_observed=[True] * 20)
+    assert km.survival_function_.loc[1000.0].iloc[0] > 0.5 and km.median_survival_time_ == 1100.0
+    [row] = survival.km_statistics(_runs(steps, budget=5000)).to_dict("records")
+    assert row["median"] == 1000.0
+    # 6 runs, the same: 1/2 after the third (300), lifelines 400
+    assert survival.median_steps(survival.kaplan_meier([100, 200, 300, 400, 500, 600], [True] * 6))[0] == 300.0
+
+
 def test_fewer_than_half_solved_puts_the_median_beyond_the_budget():
     [row] = survival.km_statistics(_runs([1000, 4000, 4000])).to_dict("records")
     assert math.isinf(row["median"]) and math.isinf(row["median_hi"])

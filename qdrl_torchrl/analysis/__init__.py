@@ -16,6 +16,7 @@ from .loading import (
     load_run_record,
     load_sweep,
     notebook_sweep_root,
+    notebook_sweep_roots,
     parse_run_name,
     read_scalar_csv,
     read_run_scalars,
@@ -54,7 +55,7 @@ from .tables import (
 
 __all__ = [
     "EVAL_COLUMNS", "RUN_COLUMNS", "SweepData", "check_summary", "find_run_dirs", "load_run_record", "load_sweep",
-    "notebook_sweep_root", "parse_run_name", "read_scalar_csv", "read_run_scalars", "size_label",
+    "notebook_sweep_root", "notebook_sweep_roots", "parse_run_name", "read_scalar_csv", "read_run_scalars", "size_label",
     "best_configurations", "carry_forward", "compare_steps", "curve_band", "dynamic_statistics",
     "execution_statistics", "execution_variants", "mean_ci",
     "scaling_statistics", "step_statistics", "t_quantile", "variant_statistics", "wallclock_statistics",

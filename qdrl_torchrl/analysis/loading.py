@@ -49,6 +49,7 @@ from qdrl_torchrl.rundir import RUN_MARKERS, Meta, RunConfig, RunDir, RunRecord,
 
 __all__ = [
     "notebook_sweep_root",
+    "notebook_sweep_roots",
     "RUN_COLUMNS",
     "EVAL_COLUMNS",
     "SweepData",
@@ -178,14 +179,32 @@ class SweepData:
 # ----------------------------------------------------------------------------- discovery
 
 
-def notebook_sweep_root(default: str = "runs/") -> Path:
-    """The sweep root of the analysis notebooks: ``$QDRL_SWEEP_ROOT`` (else ``default``).  The
-    notebooks run in ``analysis/``, so a relative root that is not found there but is found one
-    level up means the repository root's."""
-    root = Path(os.environ.get("QDRL_SWEEP_ROOT", default))
+def _notebook_root(root: Path) -> Path:
+    """The notebooks run in ``analysis/``: a relative root that is not found there but is found
+    one level up means the repository root's."""
     if not root.is_absolute() and not root.is_dir() and (Path("..") / root).is_dir():
-        root = Path("..") / root
+        return Path("..") / root
     return root
+
+
+def notebook_sweep_root(default: str = "runs/") -> Path:
+    """The first sweep root of :func:`notebook_sweep_roots`."""
+    return notebook_sweep_roots(default)[0]
+
+
+def notebook_sweep_roots(default: str = "runs/") -> list[Path]:
+    """The sweep roots of the analysis notebooks, read as one sweep: ``$QDRL_SWEEP_ROOT`` (else
+    ``default``), several separated by ``os.pathsep`` (``:`` on Linux and macOS, ``;`` on
+    Windows), each relative one tried from the working directory, then from the repository root.
+
+    >>> os.environ["QDRL_SWEEP_ROOT"] = os.pathsep.join(["/a", "/b"])
+    >>> [str(p) for p in notebook_sweep_roots()]
+    ['/a', '/b']
+    >>> del os.environ["QDRL_SWEEP_ROOT"]
+    """
+    text = os.environ.get("QDRL_SWEEP_ROOT", default)
+    roots = [_notebook_root(Path(part)) for part in text.split(os.pathsep) if part.strip()]
+    return roots or [_notebook_root(Path(default))]
 
 
 def find_run_dirs(root: str | Path) -> list[Path]:

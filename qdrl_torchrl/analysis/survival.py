@@ -10,9 +10,11 @@ res3-res5, kept beside these, labelled so); survival analysis keeps it as "more 
   pointwise interval (exponential Greenwood, at ``confidence``). When every unsolved run of a cell
   stops at the same budget (a sweep's cell), 1 - S(t) is the plain fraction of runs solved by t,
   the performance profile of :mod:`.robust`; the estimator differs where runs are censored earlier.
-* **Median steps to solve**: the first t with S(t) <= 1/2 (``median_survival_time_``), with the
-  interval where the interval's bands cross 1/2 (``lifelines.utils.median_survival_times``); inf
-  when fewer than half the runs solve (the median lies beyond the budget).
+* **Median steps to solve**: the first t with S(t) <= 1/2, with the interval where the estimate's
+  bands reach 1/2 (what lifelines' ``median_survival_time_`` and ``median_survival_times`` read,
+  with a tolerance for rounding: :func:`median_steps`); inf when fewer than half the runs solve
+  (the median lies beyond the budget). With every run solved it is the lower of the two middle
+  runs (NumPy's median averages them).
 * **Log-rank test** (``lifelines.statistics.logrank_test``): are two configurations' "solved by
   step t" curves the same? Two-sided p of the chi-square statistic (1 degree of freedom).
 
@@ -31,7 +33,7 @@ from .loading import ARCH_LABELS
 from .paper_results import CLAIM_PAIRS
 from .robust import cell_pairs, cells, pair_label
 
-__all__ = ["kaplan_meier", "km_statistics", "km_curves", "logrank", "logrank_statistics"]
+__all__ = ["kaplan_meier", "median_steps", "km_statistics", "km_curves", "logrank", "logrank_statistics"]
 
 
 def _check(confidence: float) -> None:
@@ -58,11 +60,30 @@ def kaplan_meier(steps: Sequence[float], solved: Sequence[bool], confidence: flo
     return KaplanMeierFitter(alpha=1 - confidence).fit(d, event_observed=e)
 
 
-def _median_interval(km) -> tuple[float, float]:
-    from lifelines.utils import median_survival_times
+#: How far above 1/2 a survival estimate may be and still count as 1/2: the product-limit estimate
+#: of 10 of 20 runs solved is 0.5000000000000002 in floating point.
+HALF_TOLERANCE = 1e-9
 
-    ci = median_survival_times(km.confidence_interval_)
-    return float(ci.iloc[0, 0]), float(ci.iloc[0, 1])
+
+def _first_at_most_half(curve: pd.Series) -> float:
+    """The first step at which ``curve`` (an estimate of S(t), or a band of it) is at most 1/2; inf if
+    it never is (the median lies beyond the budget)."""
+    hit = curve.index[curve.to_numpy(float) <= 0.5 + HALF_TOLERANCE]
+    return float(hit[0]) if len(hit) else math.inf
+
+
+def median_steps(km) -> tuple[float, float, float]:
+    """(median, lower, upper) of a fitted Kaplan-Meier: the first step with S(t) <= 1/2, and where
+    the interval's bands reach 1/2 (lifelines' ``median_survival_time_`` and
+    ``median_survival_times`` read the same curves, but compare with 1/2 exactly, so that 10 of 20
+    runs solved, 0.5000000000000002 after rounding, moves the median to the next run).
+
+    >>> median_steps(kaplan_meier(range(100, 2100, 100), [True] * 20))[0]
+    1000.0
+    """
+    ci = km.confidence_interval_
+    return (_first_at_most_half(km.survival_function_.iloc[:, 0]), _first_at_most_half(ci.iloc[:, 0]),
+            _first_at_most_half(ci.iloc[:, 1]))
 
 
 def km_statistics(runs: pd.DataFrame, confidence: float = 0.95) -> pd.DataFrame:
@@ -77,10 +98,10 @@ def km_statistics(runs: pd.DataFrame, confidence: float = 0.95) -> pd.DataFrame:
     rows = []
     for (env, arch, size, budget), g in cells(runs):
         km = kaplan_meier(g["steps"], g["solved"].astype(bool), confidence)
-        lo, hi = _median_interval(km)
+        median, lo, hi = median_steps(km)
         rows.append({"env": env, "arch": arch, "arch_label": ARCH_LABELS.get(arch, arch), "size_label": size,
                      "params": g["params"].iloc[0], "max_iterations": budget, "n_runs": len(g),
-                     "n_solved": int(g["solved"].astype(bool).sum()), "median": float(km.median_survival_time_),
+                     "n_solved": int(g["solved"].astype(bool).sum()), "median": median,
                      "median_lo": lo, "median_hi": hi,
                      "solved_by_budget": float(1 - km.predict(float(budget))),
                      "mean_counted": float(g["steps"].mean())})
@@ -130,8 +151,7 @@ def logrank_statistics(runs: pd.DataFrame, pairs: Sequence[tuple[tuple[str, str]
         budget_a, budget_b = ga["max_iterations"].iloc[0], gb["max_iterations"].iloc[0]
         chi2, p = (logrank(ga["steps"], ga["solved"].astype(bool), gb["steps"], gb["solved"].astype(bool))
                    if budget_a == budget_b else (math.nan, math.nan))
-        med = [float(kaplan_meier(g["steps"], g["solved"].astype(bool), confidence).median_survival_time_)
-               for g in (ga, gb)]
+        med = [median_steps(kaplan_meier(g["steps"], g["solved"].astype(bool), confidence))[0] for g in (ga, gb)]
         rows.append({"env": env, "a": pair_label(a), "b": pair_label(b), "claim": (a, b) in CLAIM_PAIRS,
                      "budget_a": budget_a, "budget_b": budget_b, "median_a": med[0], "median_b": med[1],
                      "chi2": chi2, "p": p})
