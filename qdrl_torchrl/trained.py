@@ -17,6 +17,7 @@ failure is one ``ConfigError`` line naming the file.
 
 from __future__ import annotations
 
+import contextlib
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -60,32 +61,65 @@ class TrainedRun:
     def network(self) -> torch.nn.Module:
         return self.qnet.module
 
-    def q_values(self, observation) -> torch.Tensor:
-        """Q-values ``(B, n_actions)`` of observations ``(B, n_features)`` (or one ``(n_features,)``)."""
+    @property
+    def shots(self) -> int | None:
+        """The shots of the run's readouts (``arch.shots``): an int for a run trained on N-shot
+        estimates, None for exact expectation values."""
+        return getattr(self.network, "shots", None)
+
+    @contextlib.contextmanager
+    def _readouts(self, shots):
+        """The network with ``shots`` for the block: ``"run"`` the run's own (sampled for a
+        shot-trained run), None exact values, N an N-shot estimate (a shot-trained run only)."""
+        if shots == "run":
+            yield
+            return
+        if not hasattr(self.network, "shots"):
+            if shots is None:
+                yield
+                return
+            raise ValueError(f"{self.run_dir.path}: shots={shots!r}: this run's circuit computes exact values only "
+                             "(trained without arch.shots); expected shots='run' or None")
+        if shots is not None and (isinstance(shots, bool) or not isinstance(shots, int) or shots < 1):
+            raise ValueError(f"{self.run_dir.path}: expected shots='run', None (exact) or an integer >= 1; "
+                             f"got {shots!r}")
+        before = self.network.shots
+        self.network.shots = shots
+        try:
+            yield
+        finally:
+            self.network.shots = before
+
+    def q_values(self, observation, shots="run") -> torch.Tensor:
+        """Q-values ``(B, n_actions)`` of observations ``(B, n_features)`` (or one ``(n_features,)``);
+        ``shots`` as in :meth:`expectations`."""
         x = self._batch(observation)
-        with torch.no_grad():
+        with torch.no_grad(), self._readouts(shots):
             return self.network(x)
 
-    def expectations(self, observation) -> torch.Tensor:
+    def expectations(self, observation, shots="run") -> torch.Tensor:
         """The PQC's raw readout expectation values ``(B, n_actions)``, before the output scaling
-        (``q_values = output_scale * expectations``); ``ValueError`` for the NN."""
+        (``q_values = output_scale * expectations``); ``ValueError`` for the NN.
+
+        ``shots``: ``"run"`` (default) as the run computed them: N-shot estimates, a fresh draw per
+        call, for a run trained with ``arch.shots`` (:attr:`shots`), exact values otherwise; None:
+        exact values; N: N-shot estimates (a shot-trained run's circuit only)."""
         if self.circuit is None:
             raise ValueError(f"{self.run_dir.path} is an NN run ({self.plan.arch}); expectation values exist for "
                              "PQC runs only")
         x = self._batch(observation)
-        with torch.no_grad():
+        with torch.no_grad(), self._readouts(shots):
             return self.network.expectations(x)
 
-    def predict(self, observation):
+    def predict(self, observation, shots="run"):
         """Greedy actions (the largest Q-value) of observations: one ``(n_features,)`` or a batch
         ``(B, n_features)``, a NumPy array, a tensor or a list; the actions come back as the same kind
-        (a NumPy ``int64`` array, or a tensor for a tensor) of shape ``()`` or ``(B,)``.
+        (a NumPy ``int64`` array, or a tensor for a tensor) of shape ``()`` or ``(B,)``. ``shots`` as
+        in :meth:`expectations` (a shot-trained run acts on fresh estimates unless ``shots=None``).
 
         Refuses (``ValueError``, one line) an observation of another shape than the world's.
         """
-        x = self._batch(observation)
-        with torch.no_grad():
-            actions = self.network(x).argmax(dim=-1)
+        actions = self.q_values(observation, shots).argmax(dim=-1)
         if torch.as_tensor(observation).dim() == 1:
             actions = actions[0]
         return actions if isinstance(observation, torch.Tensor) else actions.cpu().numpy()

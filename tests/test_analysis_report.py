@@ -140,16 +140,18 @@ def test_cli_entry_point(tmp_path):
 def test_dyn_res_goals_band_stays_within_the_episodes_of_an_evaluation(tmp_path):
     from qdrl_torchrl.analysis.figures import plot_dynamic
 
-    # two seeds far apart (goals 0 and 10): the 95% band of their mean spans about -60 to +70
+    from qdrl_torchrl.analysis import curve_band
+
+    # two seeds far apart (goals 0 and 10): the Student-t 95% band of their mean spans about -60 to
+    # +70; the drawn band (the bootstrap's, clipped) stays within 0..10 with or without `episodes`
     for seed, goals in ((0, [0, 0, 0]), (1, [10, 10, 10])):
         write_run(tmp_path, "dynamic", "nn", "256x128", seed, [-20, 5, 9], goals=goals, units=[256, 128],
                   params=36611, eval_every=500, max_iterations=1000, threshold=None)
     evals = load_sweep(tmp_path).evals
-    fig = plot_dynamic(evals, episodes=10)
-    ys = [p.vertices[:, 1] for c in fig.axes[1].collections for p in c.get_paths()]
-    assert ys and min(y.min() for y in ys) == 0.0 and max(y.max() for y in ys) == 10.0
-    unclipped = plot_dynamic(evals)
-    assert max(p.vertices[:, 1].max() for c in unclipped.axes[1].collections for p in c.get_paths()) > 10
+    assert curve_band(evals, "goals")["hi"].max() > 60
+    for fig in (plot_dynamic(evals, episodes=10), plot_dynamic(evals)):
+        ys = [p.vertices[:, 1] for c in fig.axes[1].collections for p in c.get_paths()]
+        assert ys and min(y.min() for y in ys) == 0.0 and max(y.max() for y in ys) == 10.0
 
 
 def test_the_report_draws_a_circuit_run_several_ways_in_one_panel(tmp_path, sweep, report):

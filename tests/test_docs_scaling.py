@@ -5,19 +5,24 @@ page's "Table scaling" section (a configuration with one lockstep group of ten s
 and compared cell by cell, with the paper's numbers beside it (Tables res3-res5); a row without
 logs, or logs without a row, fails. So is each row of its comparisons (``A vs B``: the two
 configurations' mean steps, their difference with Welch's 95% interval, Welch's and
-Mann-Whitney's p, by ``compare_steps``), the evidence for or against the paper's claims.
+Mann-Whitney's p, by ``compare_steps``), the evidence for or against the paper's claims, and of
+the robust statistics beside them: each cell's IQM with its stratified-bootstrap interval and
+Kaplan-Meier median with its interval, and each of the paper's pairs' probability of improvement
+with its interval and log-rank p.
 """
 
 from __future__ import annotations
 
+import math
 from functools import lru_cache
 from pathlib import Path
 
 import pytest
 
-from qdrl_torchrl.analysis import compare_steps, load_sweep, mean_ci, step_statistics
+from qdrl_torchrl.analysis import (aggregate_steps, compare_steps, improvement_statistics, km_statistics, load_sweep,
+                                   logrank_statistics, mean_ci, step_statistics)
 from qdrl_torchrl.analysis.loading import ARCH_LABELS
-from qdrl_torchrl.analysis.paper_results import SCALING_CONFIGS, res_table
+from qdrl_torchrl.analysis.paper_results import CLAIM_PAIRS, SCALING_CONFIGS, res_table
 
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "docs" / "results"
@@ -50,7 +55,8 @@ def _rows(text: str) -> dict[tuple[str, str, str], list[str]]:
     rows = {}
     for line in text.splitlines():
         cells = [c.strip() for c in line.strip().strip("|").split("|")]
-        if line.startswith("|") and cells[0] in WORLDS and cells[1] in ARCH_LABELS.values():
+        # the 12 cells of Table scaling's rows (the IQM table below has the same first three)
+        if line.startswith("|") and len(cells) == 12 and cells[0] in WORLDS and cells[1] in ARCH_LABELS.values():
             rows[tuple(cells[:3])] = cells
     return rows
 
@@ -101,7 +107,8 @@ def _comparisons(text: str) -> list[list[str]]:
     rows = []
     for line in text.splitlines():
         cells = [c.strip() for c in line.strip().strip("|").split("|")]
-        if line.startswith("|") and cells[0] in WORLDS and " vs " in cells[1]:
+        # the 8 cells of a comparison (the probability-of-improvement rows below have 5)
+        if line.startswith("|") and len(cells) == 8 and cells[0] in WORLDS and " vs " in cells[1]:
             rows.append(cells)
     return rows
 
@@ -126,3 +133,54 @@ def test_each_comparison_of_two_configurations_is_what_their_logs_give():
         c = compare_steps(*steps)
         assert cells[2:] == [_steps(c["mean_a"]), _steps(c["mean_b"]), _steps(c["diff"]),
                              f"{_steps(c['diff_lo'])} to {_steps(c['diff_hi'])}", _p(c["welch_p"]), _p(c["mw_p"])], pair
+
+
+def _complete_runs(world: str):
+    data = _load(world)
+    complete, _ = _complete(data)
+    return data.runs[[key in complete for key in zip(data.runs["arch"], data.runs["size_label"])]]
+
+
+def _km_steps(x: float) -> str:
+    return "beyond 50,000" if math.isinf(x) else _steps(x)
+
+
+def _km_interval(lo: float, hi: float) -> str:
+    return _km_steps(lo) if math.isinf(lo) else f"{_km_steps(lo)} to {_km_steps(hi)}"
+
+
+def _robust_rows(text: str) -> dict[tuple[str, str, str], list[str]]:
+    """The rows of the IQM / Kaplan-Meier table: world, arch, config, solved, IQM, its interval,
+    KM median, its interval."""
+    return {tuple(c[:3]): c for c in _cells(text) if len(c) == 8 and c[0] in WORLDS and c[1] in ARCH_LABELS.values()}
+
+
+def _cells(text: str) -> list[list[str]]:
+    return [[c.strip() for c in line.strip().strip("|").split("|")] for line in text.splitlines() if line.startswith("|")]
+
+
+@pytest.mark.parametrize("world", WORLDS)
+def test_each_iqm_and_kaplan_meier_row_is_what_its_logs_give(world):
+    """IQM with its stratified-bootstrap interval (rliable, the report's 2,000 resamples and seed 0)
+    and the Kaplan-Meier median with its interval, for every cell of the world."""
+    runs = _complete_runs(world)
+    rows = {k: v for k, v in _robust_rows(_section()).items() if k[0] == world}
+    agg, km = aggregate_steps(runs), km_statistics(runs)
+    assert len(rows) == len(agg) == len(km), sorted(rows)
+    for a, k in zip(agg.itertuples(), km.itertuples()):
+        assert rows[(world, a.arch_label, a.size_label)][3:] == [
+            f"{a.n_solved}/{a.n_runs}", _steps(a.iqm), f"{_steps(a.iqm_lo)} to {_steps(a.iqm_hi)}",
+            _km_steps(k.median), _km_interval(k.median_lo, k.median_hi)], (a.arch_label, a.size_label)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("world", WORLDS)
+def test_each_probability_of_improvement_row_is_what_its_logs_give(world):
+    """P(A < B) with its bootstrap interval (rliable) and the log-rank p (lifelines) of each of the
+    paper's pairs (``CLAIM_PAIRS``), every one of them present in the world."""
+    runs = _complete_runs(world)
+    rows = [c for c in _cells(_section()) if len(c) == 5 and c[0] == world and " vs " in c[1]]
+    poi, lr = improvement_statistics(runs), logrank_statistics(runs)
+    assert len(poi) == len(CLAIM_PAIRS) == len(rows)
+    for cells, p, r in zip(rows, poi.itertuples(), lr.itertuples()):
+        assert cells == [world, f"{p.a} vs {p.b}", f"{p.poi:.2f}", f"{p.poi_lo:.2f} to {p.poi_hi:.2f}", _p(r.p)]

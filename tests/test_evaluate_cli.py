@@ -202,3 +202,35 @@ def test_predict_takes_a_numpy_or_tensor_observation_and_gives_the_greedy_action
     with pytest.raises(ValueError, match=r"expected an observation of shape \(3,\) or a batch \(B, 3\) for the 3x3 "
                                          r"world; got shape \(2, 5\)"):
         run.predict(np.zeros((2, 5)))
+
+
+def test_a_shot_trained_run_gives_sampled_or_exact_expectations_as_asked(trained, tmp_path):
+    """``load_run(...).expectations(obs, shots=...)``: the run's N-shot estimates by default, exact
+    values with ``shots=None``, another N on request; a run without shots refuses an N."""
+    import torch
+
+    import qdrl_torchrl
+
+    out = tmp_path / "runs"
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        cfg = compose("config", overrides=["env=3x3", "+model=pqc1-L12", "arch.shots=100", "seed=0", f"out_dir={out}",
+                                            "max_iterations=20", "init_random_frames=64", "eval.every=20",
+                                            "eval.episodes=1", "progress=false"])
+    run(cfg)
+    shot_run = qdrl_torchrl.load_run(out / "3x3-pqc1-L12-N100-seed0")
+    assert shot_run.shots == 100
+    x = torch.rand(4, 3, generator=torch.Generator().manual_seed(1)) * 2 - 1
+    exact = shot_run.expectations(x, shots=None)
+    assert torch.equal(exact, shot_run.expectations(x, shots=None))  # exact: the same on every call
+    sampled = shot_run.expectations(x)
+    assert torch.allclose(sampled * 100, (sampled * 100).round(), atol=1e-4)  # single readouts: k/100 per value
+    assert (sampled - exact).abs().max() < 0.5 and not torch.equal(sampled, exact)
+    assert shot_run.network.shots == 100  # left as the run had it
+    assert torch.allclose(shot_run.expectations(x, shots=10_000_000), exact, atol=2e-3)
+    with pytest.raises(ValueError, match=r"expected shots='run', None \(exact\) or an integer >= 1; got 0"):
+        shot_run.expectations(x, shots=0)
+    exact_run = qdrl_torchrl.load_run(trained[0])
+    assert exact_run.shots is None
+    assert torch.equal(exact_run.expectations(x, shots=None), exact_run.expectations(x))
+    with pytest.raises(ValueError, match=r"shots=100: this run's circuit computes exact values only"):
+        exact_run.expectations(x, shots=100)

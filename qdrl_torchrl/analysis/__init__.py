@@ -40,6 +40,7 @@ from .statistics import (
 from .robust import aggregate_steps, improvement_statistics, performance_profiles, probability_of_improvement
 from .survival import km_curves, km_statistics, logrank, logrank_statistics
 from .budgets import budget_statistics, budget_summary, budget_warning
+from .returns import bootstrap_band, return_range, returns_statistics
 from .tables import (
     Table,
     dyn_stats_comparison_table,
@@ -61,7 +62,7 @@ __all__ = [
     "scaling_statistics", "step_statistics", "t_quantile", "variant_statistics", "wallclock_statistics",
     "aggregate_steps", "improvement_statistics", "performance_profiles", "probability_of_improvement",
     "km_curves", "km_statistics", "logrank", "logrank_statistics",
-    "budget_statistics", "budget_summary", "budget_warning",
+    "budget_statistics", "budget_summary", "budget_warning", "bootstrap_band", "return_range", "returns_statistics",
     "Table", "dyn_stats_comparison_table", "dyn_stats_table", "executions_table", "results_comparison_table",
     "results_table", "scaling_comparison_table", "scaling_table", "variants_table", "wallclock_table",
     "build_report", "EmptySweepError",

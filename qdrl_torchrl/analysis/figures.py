@@ -2,19 +2,23 @@
 
 * :func:`plot_box` -- Figure box: training steps per configuration, worlds (rows) x
   architectures (columns); box = quartiles and median, whiskers 1.5 IQR, fliers.
-* :func:`plot_best` -- Figure best_20: mean eval reward with a 95 % Student-t band of the best
+* :func:`plot_best` -- Figure best_20: mean eval reward with a 95 % bootstrap band of the best
   configuration (lowest mean steps) of each architecture, one panel per static world.
 * :func:`plot_dynamic` -- Figure dyn_res: eval reward (left) and goals reached (right) over
   training in the dynamic world, mean and 95 % band over seeds (the goals band is clipped to 0..episodes).
+* :func:`plot_curves` -- Figure curves (beyond the paper): the mean eval reward and band of every
+  configuration, worlds (rows) x architectures (columns).
 * :func:`plot_profiles` -- Figure profiles (beyond the paper): the fraction of runs solved by
   step t per configuration with bootstrap bands (rliable's performance profiles).
 * :func:`plot_variants` -- Figure variants (beyond the paper): a circuit executed more than one
   way (exact values, finite shots, parameter shift, gate noise), the mean eval reward and band
   of each way, one panel per world and circuit.
 
-As in the paper, negative rewards are drawn scaled by ``negative_scale`` (default 0.1) for
-readability; pass 1.0 for raw values. Runs that stopped early are carried forward (see
-:func:`.statistics.curve_band`); in best_20 all curves of a panel are padded to the panel's last
+Bands are the 95 % bootstrap interval of the mean over seeds (:func:`.returns.bootstrap_band`),
+clipped to the return range the world allows (:func:`.returns.return_range`). As in the paper,
+negative rewards are drawn scaled by ``negative_scale`` (default 0.1) for readability; pass 1.0
+for raw values. Runs that stopped early are carried forward (see
+:func:`.statistics.carry_forward`); in best_20 all curves of a panel are padded to the panel's last
 evaluation step, as the paper's were. Every function returns the Figure; :func:`save_figure` writes
 PNG and PDF. The backend is left to the caller (the CLI selects Agg; notebooks keep inline).
 """
@@ -28,9 +32,10 @@ import numpy as np
 import pandas as pd
 
 from .loading import ARCH_LABELS, ARCH_ORDER, STATIC_ENVS
-from .statistics import best_configurations, curve_band, execution_variants, order_configs
+from .returns import bootstrap_band, return_range
+from .statistics import best_configurations, execution_variants, order_configs
 
-__all__ = ["plot_box", "plot_best", "plot_dynamic", "plot_variants", "plot_profiles", "execution_variants", "save_figure", "scale_negative",
+__all__ = ["plot_box", "plot_best", "plot_curves", "plot_dynamic", "plot_variants", "plot_profiles", "execution_variants", "save_figure", "scale_negative",
            "ARCH_COLORS"]
 
 #: One colour of matplotlib's default cycle per architecture, in the architectures' order.
@@ -107,6 +112,11 @@ def _band(ax, band: pd.DataFrame, label: str, color: str, scale: float, lower: f
         ax.fill_between(x, lo, hi, color=color, alpha=0.25, lw=0)
 
 
+def _reward_band(evals: pd.DataFrame, env: str, confidence: float = 0.95, grid=None) -> pd.DataFrame:
+    """The mean eval reward with its bootstrap band, inside the world's return range."""
+    return bootstrap_band(evals, "reward_mean", return_range(env), confidence, grid=grid)
+
+
 def plot_best(evals: pd.DataFrame, stats: pd.DataFrame, negative_scale: float = 0.1,
               confidence: float = 0.95, thresholds: dict[str, float] | None = None) -> plt.Figure:
     """Figure best_20: mean eval reward and band of each architecture's best configuration.
@@ -124,7 +134,7 @@ def plot_best(evals: pd.DataFrame, stats: pd.DataFrame, negative_scale: float = 
                for _, b in bw.iterrows()]
         grid = sorted(set().union(*[set(e["step"]) for e in sel])) if sel else None  # pad to a common length
         for (_, b), ev in zip(bw.iterrows(), sel):
-            band = curve_band(ev, "reward_mean", confidence, grid=grid)
+            band = _reward_band(ev, env, confidence, grid=grid)
             label = f"{ARCH_LABELS.get(b['arch'], b['arch'])} {b['size_label']} (n={int(b['n_runs'])})"
             _band(ax, band, label, ARCH_COLORS.get(b["arch"], "grey"), negative_scale)
         if thresholds and env in thresholds and thresholds[env] is not None and not pd.isna(thresholds[env]):
@@ -156,8 +166,9 @@ def plot_dynamic(evals: pd.DataFrame, env: str = "dynamic", negative_scale: floa
             n = g["run_id"].nunique()
             label = f"{ARCH_LABELS.get(c['arch'], c['arch'])} {c['size_label']} (n={n})"
             color = ARCH_COLORS.get(c["arch"], "grey")
-            _band(axes[0], curve_band(g, "reward_mean", confidence), label, color, negative_scale)
-            _band(axes[1], curve_band(g, "goals", confidence), label, color, 1.0, lower=0.0, upper=episodes)
+            _band(axes[0], _reward_band(g, env, confidence), label, color, negative_scale)
+            _band(axes[1], bootstrap_band(g, "goals", (0.0, episodes if episodes else np.inf), confidence), label,
+                  color, 1.0, lower=0.0, upper=episodes)
     else:
         for ax in axes:
             ax.text(0.5, 0.5, f"no {env} runs", ha="center", va="center", transform=ax.transAxes)
@@ -192,7 +203,7 @@ def plot_variants(evals: pd.DataFrame, runs: pd.DataFrame, negative_scale: float
                for label in labels]
         grid = sorted(set().union(*[set(e["step"]) for e in sel]))
         for label, ev in zip(labels, sel):
-            _band(ax, curve_band(ev, "reward_mean", confidence, grid=grid), f"{label} (n={ev['run_id'].nunique()})",
+            _band(ax, _reward_band(ev, env, confidence, grid=grid), f"{label} (n={ev['run_id'].nunique()})",
                   colour[way(size, label)], negative_scale)
         if thresholds and thresholds.get(env) is not None and not pd.isna(thresholds[env]):
             ax.axhline(thresholds[env], color="k", ls="--", lw=0.8, label="threshold")
@@ -240,5 +251,42 @@ def plot_profiles(profiles: pd.DataFrame) -> plt.Figure:
     if not envs:
         axes[0, 0].text(0.5, 0.5, "no runs with a solve threshold", ha="center", va="center",
                         transform=axes[0, 0].transAxes)
+    fig.tight_layout()
+    return fig
+
+
+def plot_curves(evals: pd.DataFrame, negative_scale: float = 0.1, confidence: float = 0.95,
+                thresholds: dict[str, float] | None = None) -> plt.Figure:
+    """Figure curves: the mean eval reward of every configuration present with its bootstrap band
+    inside the world's return range, worlds (rows) x architectures (columns), each panel's curves
+    padded to its last evaluation."""
+    envs = [e for e in STATIC_ENVS if e in set(evals["env"])] + sorted(set(evals["env"]) - set(STATIC_ENVS)) \
+        if len(evals) else []
+    archs = _archs(evals) if len(evals) else ARCH_ORDER[:1]
+    fig, axes = plt.subplots(max(len(envs), 1), len(archs), squeeze=False, sharey="row",
+                             figsize=(4.6 * len(archs), 3.2 * max(len(envs), 1)))
+    for i, env in enumerate(envs):
+        for j, arch in enumerate(archs):
+            ax = axes[i, j]
+            ev = evals[(evals["env"] == env) & (evals["arch"] == arch)]
+            cfgs = order_configs(ev.drop_duplicates("size_label")[["env", "arch", "size_label", "params"]])
+            grid = sorted(set(ev["step"])) if len(ev) else None
+            for k, size in enumerate(cfgs["size_label"]):
+                g = ev[ev["size_label"] == size]
+                _band(ax, _reward_band(g, env, confidence, grid=grid), f"{size} (n={g['run_id'].nunique()})",
+                      f"C{k % 10}", negative_scale)
+            if thresholds and thresholds.get(env) is not None and not pd.isna(thresholds[env]):
+                ax.axhline(thresholds[env], color="k", ls="--", lw=0.8)
+            if not len(ev):
+                ax.text(0.5, 0.5, "no runs", ha="center", va="center", transform=ax.transAxes)
+            else:
+                ax.legend(fontsize=6, loc="lower right")
+            if i == 0:
+                ax.set_title(ARCH_LABELS.get(arch, arch))
+            if j == 0:
+                ax.set_ylabel(f"{env}\nmean eval reward" + (f" (neg. x{negative_scale:g})" if negative_scale != 1 else ""))
+            if i == len(envs) - 1:
+                ax.set_xlabel("training steps")
+            ax.grid(alpha=0.3)
     fig.tight_layout()
     return fig

@@ -7,10 +7,11 @@ Layout written by :func:`build_report` (``out``)::
     skipped.csv               run directories left out, with the reason
     tables/<name>.md, .tex    budgets; res3 res4 res5 (+ _vs_paper), scaling (+ _vs_paper),
                               aggregates, improvement, kaplan_meier, logrank (worlds with a solve
-                              threshold), returns, dyn_stats (+ _vs_paper), wallclock, executions
+                              threshold), returns (final and best evaluation returns),
+                              dyn_stats (+ _vs_paper), wallclock, executions
                               (PQC runs), variants (a circuit run more than one way) -- those the
                               sweep has data for
-    figures/<name>.png, .pdf  box, best_20, profiles, dyn_res, variants
+    figures/<name>.png, .pdf  box, best_20, curves (every configuration), profiles, dyn_res, variants
 
 The report states the budget (``max_iterations``) of every configuration it reads and, when runs
 of a budget other than the paper's are set beside the paper, says so in one line (``Report.warnings``,
@@ -26,7 +27,7 @@ from pathlib import Path
 import matplotlib.pyplot as plt
 import pandas as pd
 
-from . import budgets, figures, robust, statistics, survival, tables
+from . import budgets, figures, returns, robust, statistics, survival, tables
 from .loading import STATIC_ENVS, SweepData, load_sweep
 
 __all__ = ["EmptySweepError", "Report", "build_tables", "build_report"]
@@ -75,6 +76,9 @@ def build_tables(data: SweepData, reps: int = robust.REPS, seed: int = 0) -> dic
         out["improvement"] = tables.improvement_table(robust.improvement_statistics(runs, reps=reps, seed=seed))
         out["kaplan_meier"] = tables.kaplan_meier_table(survival.km_statistics(runs))
         out["logrank"] = tables.logrank_table(survival.logrank_statistics(runs))
+    ret = returns.returns_statistics(runs, reps=reps, seed=seed)
+    if len(ret):
+        out["returns"] = tables.returns_table(ret)
     dyn = statistics.dynamic_statistics(evals)
     if len(dyn):
         out["dyn_stats"] = tables.dyn_stats_table(dyn)
@@ -139,8 +143,10 @@ def build_report(sweep_root: str | Path | Sequence[str | Path], out: str | Path,
     stats = statistics.step_statistics(data.runs)
     made: list[str] = []
     if len(stats):
+        static = data.evals[data.evals["env"].isin(set(stats["env"]))]
         for name, fig in (("box", figures.plot_box(data.runs)),
-                          ("best_20", figures.plot_best(data.evals, stats, thresholds=_thresholds(data.runs)))):
+                          ("best_20", figures.plot_best(data.evals, stats, thresholds=_thresholds(data.runs))),
+                          ("curves", figures.plot_curves(static, thresholds=_thresholds(data.runs)))):
             files += figures.save_figure(fig, fig_dir, name)
             plt.close(fig)
             made.append(name)
@@ -176,8 +182,8 @@ def build_report(sweep_root: str | Path | Sequence[str | Path], out: str | Path,
         lines += ["## Figures", ""]
         lines += [f"![{n}](figures/{n}.png) ([PDF](figures/{n}.pdf))" for n in made]
         lines.append("")
-    lines += ["Bands: mean over seeds +/- Student-t 95% interval; runs that stopped early are "
-              "carried forward at their last evaluation. Negative rewards drawn x0.1 (as in the paper). "
+    lines += ["Bands: the mean over seeds with its 95% bootstrap interval, clipped to the returns the world "
+              "allows; runs that stopped early are carried forward at their last evaluation. Negative rewards drawn x0.1 (as in the paper). "
               "Profiles: the fraction of runs solved by step t (an unsolved run is censored at its budget and "
               f"never counts as solved) with 95% stratified-bootstrap bands ({reps:,} resamples, seed {seed})."]
     (out / "report.md").write_text("\n".join(lines) + "\n")

@@ -52,6 +52,7 @@ from .statistics import CONFIG_KEYS, order_configs
 __all__ = [
     "CELL_KEYS",
     "REPS",
+    "bootstrap_interval",
     "cells",
     "cell_pairs",
     "pair_label",
@@ -114,9 +115,9 @@ def _numpy_seeded(seed: int):
         np.random.set_state(state)
 
 
-def _interval_estimates(scores, func, reps: int, confidence: float, seed: int):
-    """rliable's stratified bootstrap of ``func`` on ``scores`` (an array, or a list of arrays
-    resampled independently), seeded; returns (point estimate, lower, upper) arrays."""
+def bootstrap_interval(scores, func, reps: int = REPS, confidence: float = 0.95, seed: int = 0):
+    """rliable's stratified bootstrap of ``func`` on ``scores`` (an array ``runs x tasks x ...``, or
+    a list of arrays resampled independently), seeded; returns (point estimate, lower, upper) arrays."""
     from rliable import library
 
     with _numpy_seeded(seed):
@@ -145,7 +146,7 @@ def aggregate_steps(runs: pd.DataFrame, reps: int = REPS, confidence: float = 0.
     rows = []
     for (env, arch, size, budget), g in cells(runs):
         scores = g["steps"].to_numpy(float)[:, None]
-        point, lo, hi = _interval_estimates(scores, _aggregates, reps, confidence, seed)
+        point, lo, hi = bootstrap_interval(scores, _aggregates, reps, confidence, seed)
         row = {"env": env, "arch": arch, "arch_label": ARCH_LABELS.get(arch, arch), "size_label": size,
                "params": g["params"].iloc[0], "max_iterations": budget, "n_runs": len(g),
                "n_solved": int(g["solved"].astype(bool).sum())}
@@ -174,7 +175,7 @@ def probability_of_improvement(a: Sequence[float], b: Sequence[float], reps: int
     for name, v in (("A", x), ("B", y)):
         if len(v) < 1 or np.isnan(v).any():
             raise ValueError(f"expected at least one run's steps, none NaN, in sample {name}; got {v.tolist()}")
-    point, lo, hi = _interval_estimates([-x[:, None], -y[:, None]], _poi, reps, confidence, seed)
+    point, lo, hi = bootstrap_interval([-x[:, None], -y[:, None]], _poi, reps, confidence, seed)
     return float(point[0]), float(lo[0]), float(hi[0])
 
 
@@ -244,7 +245,7 @@ def performance_profiles(runs: pd.DataFrame, steps: Sequence[float] | None = Non
     for (env, arch, size, budget), g in cells(runs):
         grid = np.asarray(steps if steps is not None else np.linspace(0, budget, 101), dtype=float)
         taus = -(grid + 0.5)
-        point, lo, hi = _interval_estimates(_solved_scores(g), lambda s: library.score_distributions(s, taus),
+        point, lo, hi = bootstrap_interval(_solved_scores(g), lambda s: library.score_distributions(s, taus),
                                             reps, confidence, seed)
         out.append(pd.DataFrame({"env": env, "arch": arch, "arch_label": ARCH_LABELS.get(arch, arch),
                                  "size_label": size, "max_iterations": budget, "step": grid,

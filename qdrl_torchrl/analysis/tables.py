@@ -34,6 +34,7 @@ __all__ = [
     "kaplan_meier_table",
     "logrank_table",
     "budgets_table",
+    "returns_table",
     "RES_TABLE_NAMES",
 ]
 
@@ -515,3 +516,20 @@ def budgets_table(budgets: pd.DataFrame) -> Table:
            "training steps in the static worlds, 100,000 in the dynamic one).")
     return Table("budgets", cap, headers, cells, [[False] * len(headers) for _ in cells],
                  [str(e) for e in budgets["env"]], budgets)
+
+
+def returns_table(ret: pd.DataFrame) -> Table:
+    """Final and best evaluation returns per configuration (:func:`.returns.returns_statistics`)."""
+    headers = [("World", "World"), *_CFG_HEADERS, ("Runs", "Runs"), ("Final return", "Final return"),
+               ("95% CI", "95\\% CI"), ("Best return", "Best return"), ("95% CI ", "95\\% CI "),
+               ("Possible range", "Possible range")]
+    cells = [[str(r["env"]), *_cfg_cells(r["arch"], r["size_label"], r["params"]), str(int(r["n_runs"])),
+              _fmt_float(r["final"]), _fmt_interval(r["final_lo"], r["final_hi"]), _fmt_float(r["best"]),
+              _fmt_interval(r["best_lo"], r["best_hi"]),
+              "–" if math.isinf(r["range_hi"]) else f"{r['range_lo']:g} to {r['range_hi']:g}"]
+             for _, r in ret.iterrows()]
+    cap = ("Evaluation returns per configuration: the mean over runs of each run's last evaluation (a run that "
+           "solved stops at its solving evaluation) and of its best one, each with its 95% bootstrap interval "
+           "(rliable), beside the range of returns the world allows (see qdrl_torchrl.analysis.returns).")
+    return Table("returns", cap, headers, cells, [[False] * len(headers) for _ in cells],
+                 [str(e) for e in ret["env"]], ret)
