@@ -125,3 +125,12 @@ def test_runs_whose_steps_contradict_their_budget_are_refused_by_name():
     with pytest.raises(ValueError, match=r"run nn-\(16;8\)-3: expected steps between 0 and max_iterations "
                                          r"\(4000\), equal to it when unsolved; got steps 3500"):
         robust.aggregate_steps(bad, reps=50)
+
+
+def test_a_world_of_many_configurations_without_the_papers_pairs_compares_each_with_the_fastest():
+    sizes = [f"({u};{u})" for u in (8, 32, 64, 128)] + [f"({u};8)" for u in (16, 32, 64, 128, 256)]
+    runs = pd.concat([_runs([1000 * (i + 1), 1000 * (i + 2)], "nn", size, budget=20000) for i, size in enumerate(sizes)],
+                     ignore_index=True)
+    assert len(sizes) > robust.ALL_PAIRS_UP_TO
+    t = robust.improvement_statistics(runs, reps=20)
+    assert list(t["b"]) == ["NN (8;8)"] * (len(sizes) - 1) and "NN (8;8)" not in set(t["a"])

@@ -52,6 +52,7 @@ from .statistics import CONFIG_KEYS, order_configs
 __all__ = [
     "CELL_KEYS",
     "REPS",
+    "ALL_PAIRS_UP_TO",
     "bootstrap_interval",
     "cells",
     "cell_pairs",
@@ -66,6 +67,8 @@ __all__ = [
 CELL_KEYS = [*CONFIG_KEYS, "max_iterations"]
 #: Bootstrap replications (rliable's examples use 2,000 for intervals of aggregates).
 REPS = 2000
+#: A world without the paper's pairs compares every pair of its configurations up to this many.
+ALL_PAIRS_UP_TO = 8
 
 
 def _check_confidence(confidence: float, reps: int) -> None:
@@ -184,8 +187,9 @@ def cell_pairs(runs: pd.DataFrame, pairs: Sequence[tuple[tuple[str, str], tuple[
     """(env, a, b, runs of a, runs of b) for each pair of cells of a world to compare.
 
     ``pairs``: ``((arch, size_label), (arch, size_label))``, A before B; default: the paper's
-    :data:`~.paper_results.CLAIM_PAIRS` present in a world, or every pair of that world's cells
-    where none of them is. A configuration with runs of two budgets gives one pair per budget
+    :data:`~.paper_results.CLAIM_PAIRS` present in a world, or where none of them is, every pair
+    of that world's configurations (up to :data:`ALL_PAIRS_UP_TO` of them; with more, each against
+    the one of the fewest mean steps: a bootstrap of a pair takes about a second). A configuration with runs of two budgets gives one pair per budget
     combination (the caller leaves those of different budgets uncompared).
     """
     by_env: dict[str, dict[tuple[str, str], list[pd.DataFrame]]] = {}
@@ -195,7 +199,11 @@ def cell_pairs(runs: pd.DataFrame, pairs: Sequence[tuple[tuple[str, str], tuple[
         todo = list(pairs) if pairs is not None else [p for p in CLAIM_PAIRS if p[0] in present and p[1] in present]
         if pairs is None and not todo:
             keys = list(present)
-            todo = [(keys[i], keys[j]) for i in range(len(keys)) for j in range(i + 1, len(keys))]
+            if len(keys) <= ALL_PAIRS_UP_TO:
+                todo = [(keys[i], keys[j]) for i in range(len(keys)) for j in range(i + 1, len(keys))]
+            else:  # many configurations: each against the one of the fewest mean steps
+                best = min(keys, key=lambda k: float(present[k][0]["steps"].mean()))
+                todo = [(k, best) for k in keys if k != best]
         for a, b in todo:
             for ga in present.get(a, []):
                 for gb in present.get(b, []):
