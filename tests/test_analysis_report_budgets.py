@@ -123,3 +123,9 @@ def test_bad_bootstrap_options_get_one_line(short, tmp_path, capfd):
     err = capfd.readouterr().err.strip().splitlines()
     assert err == ["error: --reps: expected at least 10 bootstrap resamples; got 3 "
                    "(see python -m qdrl_torchrl.analysis report --help)"]
+
+
+def test_a_median_beyond_the_budget_with_its_whole_interval_reads_once(short, tmp_path):
+    rep = build_report(short, tmp_path / "rep", reps=REPS)
+    [row] = rep.tables["kaplan_meier"].cells
+    assert row[-3:-1] == ["beyond 300", "beyond the budget"]

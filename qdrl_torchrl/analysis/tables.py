@@ -418,7 +418,7 @@ def _fmt_steps_interval(lo, hi) -> str:
     if lo is None or pd.isna(lo) or pd.isna(hi):
         return "–"
     end = lambda x: "beyond the budget" if math.isinf(float(x)) else _fmt_int(x)  # noqa: E731
-    return f"{end(lo)} to {end(hi)}"
+    return end(lo) if math.isinf(float(lo)) else f"{end(lo)} to {end(hi)}"
 
 
 def _cell_cells(r) -> list[str]:
