@@ -129,3 +129,16 @@ def test_a_median_beyond_the_budget_with_its_whole_interval_reads_once(short, tm
     rep = build_report(short, tmp_path / "rep", reps=REPS)
     [row] = rep.tables["kaplan_meier"].cells
     assert row[-3:-1] == ["beyond 300", "beyond the budget"]
+
+
+def test_a_reader_that_goes_away_is_no_traceback(short, tmp_path):
+    """``report ... | head -1``: the command stops quietly when its stdout closes."""
+    import subprocess
+    import sys
+
+    proc = subprocess.Popen([sys.executable, "-m", "qdrl_torchrl.analysis", "report", str(short), "--out",
+                             str(tmp_path / "rep"), "--reps", str(REPS)], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    proc.stdout.close()  # before the command prints its first line
+    err = proc.stderr.read()
+    assert proc.wait(timeout=300) == 0 and "Traceback" not in err, err
