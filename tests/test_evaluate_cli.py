@@ -170,3 +170,67 @@ def test_load_run_gives_the_trained_qnet_and_its_expectation_values(trained):
     assert torch.allclose(expectations.double(), reference, atol=1e-5)
     td = run.qnet(TensorDict({"observation": x}, batch_size=[5]))
     assert torch.allclose(td["action_value"], run.network.output_scale.detach() * expectations, atol=1e-6)
+
+
+def test_evaluate_names_the_iteration_of_the_checkpoint_it_scores(trained, tmp_path, monkeypatch, capfd):
+    run_dir, summary = trained
+    proc = run_in_process("qdrl_torchrl.evaluate", f"run_dir={run_dir}", "episodes=1", cwd=tmp_path,
+                          monkeypatch=monkeypatch, capfd=capfd)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.startswith(f"3x3-pqc1-L12-seed4: checkpoint of iteration {summary['iterations']}: greedy reward ")
+    assert summary["iterations"] == 50
+
+
+def test_predict_takes_a_numpy_or_tensor_observation_and_gives_the_greedy_actions(trained):
+    import torch
+
+    import qdrl_torchrl
+
+    run_dir, summary = trained
+    run = qdrl_torchrl.load_run(run_dir)
+    assert run.iteration == summary["iterations"] == 50
+    x = np.random.default_rng(0).uniform(-1, 1, size=(6, 3)).astype(np.float32)
+    expected = run.q_values(torch.as_tensor(x)).argmax(dim=-1)
+    actions = run.predict(x)
+    assert isinstance(actions, np.ndarray) and actions.dtype == np.int64 and actions.shape == (6,)
+    assert actions.tolist() == expected.tolist()
+    one = run.predict(x[2])
+    assert isinstance(one, np.ndarray) and one.shape == () and int(one) == int(expected[2])
+    assert run.predict(x[2].tolist()) == one  # a plain list, as an env of another library may give
+    t = run.predict(torch.as_tensor(x))
+    assert isinstance(t, torch.Tensor) and torch.equal(t, expected)
+    with pytest.raises(ValueError, match=r"expected an observation of shape \(3,\) or a batch \(B, 3\) for the 3x3 "
+                                         r"world; got shape \(2, 5\)"):
+        run.predict(np.zeros((2, 5)))
+
+
+def test_a_shot_trained_run_gives_sampled_or_exact_expectations_as_asked(trained, tmp_path):
+    """``load_run(...).expectations(obs, shots=...)``: the run's N-shot estimates by default, exact
+    values with ``shots=None``, another N on request; a run without shots refuses an N."""
+    import torch
+
+    import qdrl_torchrl
+
+    out = tmp_path / "runs"
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        cfg = compose("config", overrides=["env=3x3", "+model=pqc1-L12", "arch.shots=100", "seed=0", f"out_dir={out}",
+                                            "max_iterations=20", "init_random_frames=64", "eval.every=20",
+                                            "eval.episodes=1", "progress=false"])
+    run(cfg)
+    shot_run = qdrl_torchrl.load_run(out / "3x3-pqc1-L12-N100-seed0")
+    assert shot_run.shots == 100
+    x = torch.rand(4, 3, generator=torch.Generator().manual_seed(1)) * 2 - 1
+    exact = shot_run.expectations(x, shots=None)
+    assert torch.equal(exact, shot_run.expectations(x, shots=None))  # exact: the same on every call
+    sampled = shot_run.expectations(x)
+    assert torch.allclose(sampled * 100, (sampled * 100).round(), atol=1e-4)  # single readouts: k/100 per value
+    assert (sampled - exact).abs().max() < 0.5 and not torch.equal(sampled, exact)
+    assert shot_run.network.shots == 100  # left as the run had it
+    assert torch.allclose(shot_run.expectations(x, shots=10_000_000), exact, atol=2e-3)
+    with pytest.raises(ValueError, match=r"expected shots='run', None \(exact\) or an integer >= 1; got 0"):
+        shot_run.expectations(x, shots=0)
+    exact_run = qdrl_torchrl.load_run(trained[0])
+    assert exact_run.shots is None
+    assert torch.equal(exact_run.expectations(x, shots=None), exact_run.expectations(x))
+    with pytest.raises(ValueError, match=r"shots=100: this run's circuit computes exact values only"):
+        exact_run.expectations(x, shots=100)
