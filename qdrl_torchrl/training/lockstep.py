@@ -695,7 +695,8 @@ def train_group(plans: list[RunPlan], command: str | None = None, on_done=None, 
                 finish_done()
             group.policy.random = False
             window_t0 = time.perf_counter()
-            progress.start(members[active()[0]].state.iteration)
+            if active():  # none left when every member was done at its first evaluation
+                progress.start(members[active()[0]].state.iteration)
             while active():
                 iteration = members[active()[0]].state.iteration
                 t0 = time.perf_counter()
