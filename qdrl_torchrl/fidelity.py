@@ -32,7 +32,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 
-__all__ = ["OPTIONS", "PRESET_TOKEN", "tokens", "option_values"]
+__all__ = ["OPTIONS", "PRESET_TOKEN", "ROBOT_PHYSICS", "tokens", "option_values"]
 
 #: key -> the allowed values: ours (the default), the released code's, then any others.
 OPTIONS: dict[str, tuple[str, ...]] = {
@@ -44,6 +44,9 @@ OPTIONS: dict[str, tuple[str, ...]] = {
     "eval.mode": ("auto", "released"),
     "algo.boundary": ("none", "released"),
 }
+#: ``env.physics=auto``: each robot's own physics (``envs.scene.PHYSICS``). The released robot's
+#: drift shows only with the released solver settings (docs/ENVIRONMENTS.md, "The released world").
+ROBOT_PHYSICS = {"lean": "fast", "released": "released"}
 #: run-name token of each released value
 _TOKENS = {"arch.init": "keras", "env.robot": "robot-released", "env.cylinders": "sphere",
            "env.reset": "reset-released", "env.physics": "physics-released", "eval.mode": "eval-released",
@@ -89,7 +92,7 @@ def tokens(config: Mapping) -> tuple[str, ...]:
     """
     values = option_values(config)
     # physics: what the run simulates with, "auto" resolved by the robot
-    own = "released" if values["env.robot"] == "released" else "fast"
+    own = ROBOT_PHYSICS.get(values["env.robot"], "fast")
     physics = own if values["env.physics"] == "auto" else values["env.physics"]
     released = [key for key, allowed in OPTIONS.items() if applies(key, config)
                 and (physics == "released" if key == "env.physics" else values[key] == allowed[1])]

@@ -24,6 +24,8 @@ from importlib import resources
 import numpy as np
 import pybullet as p
 
+from qdrl_torchrl.fidelity import ROBOT_PHYSICS
+
 #: Wheel target velocities (left, right) in rad/s per action.
 WHEEL_VELOCITIES: dict[int, tuple[float, float]] = {0: (10.0, 10.0), 1: (5.0, -5.0), 2: (-5.0, 5.0)}
 #: Maximum motor torque (N m) of the velocity motors; wheel-floor friction, not the motor, limits
@@ -31,11 +33,11 @@ WHEEL_VELOCITIES: dict[int, tuple[float, float]] = {0: (10.0, 10.0), 1: (5.0, -5
 MOTOR_FORCE = 10.0
 #: ``env.robot`` -> (URDF file, footprint radius in m: every collision shape of the robot lies
 #: inside this circle around the base origin, the physics it is simulated with by default:
-#: ``envs.scene.PHYSICS``). The released robot's drift shows only with the released solver
-#: settings: with 15 solver iterations the solver's own yaw error is larger than the wheels'.
+#: ``qdrl_torchrl.fidelity.ROBOT_PHYSICS``). The released robot's drift shows only with the
+#: released solver settings: with 15 solver iterations the solver's own yaw error is larger.
 ROBOTS: dict[str, tuple[str, float, str]] = {
-    "lean": ("turtlebot.urdf", 0.176, "fast"),
-    "released": ("turtlebot_released.urdf", 0.2316, "released"),
+    name: (urdf, radius, ROBOT_PHYSICS[name])
+    for name, urdf, radius in (("lean", "turtlebot.urdf", 0.176), ("released", "turtlebot_released.urdf", 0.2316))
 }
 #: The lean robot's footprint radius (m): its base cylinder.
 BASE_RADIUS = ROBOTS["lean"][1]
