@@ -71,3 +71,15 @@ def test_a_fidelity_row_is_its_logs(name):
     assert (diff, diff_lo, diff_hi) == (round(c["diff"]), round(c["diff_lo"]), round(c["diff_hi"]))
     for cell, p in ((cells[6], c["welch_p"]), (cells[7], c["mw_p"])):
         assert cell == ("< 0.001" if p < 0.001 else f"{p:.3f}"), (cell, p)
+
+
+def test_the_released_codes_runs_stated_are_their_logs():
+    """Stage 0's sentence: the released code's run solved at the iteration its summary says."""
+    import json
+
+    [stated] = re.findall(r"released code's first 5x5 NN \(256;128\) run here \(seed 0,.*?solved at\s+([\d,]+) iterations",
+                          _section(), re.S)
+    summary = json.loads((RESULTS / "fidelity" / "released" / "5x5-nn-256x128-released-seed0" / "summary.json").read_text())
+    assert summary["solved"] and _num(stated) == summary["steps_to_solve"]
+    runs = _runs()
+    assert list(runs[runs["size_label"] == "(256;128) released"]["steps"]) == [summary["steps_to_solve"]]
