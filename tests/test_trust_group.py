@@ -113,24 +113,35 @@ def test_a_group_killed_in_its_first_checkpoint_starts_over_or_resumes_to_the_sa
         _assert_same_scalars(whole / name, tmp_path / name)
 
 
-def test_a_group_whose_checkpoint_write_fails_resumes_as_the_advice_says(whole, tmp_path, monkeypatch, capfd):
-    """A full disk while the second member's checkpoint is written (at the group's second one):
-    one line that says to free space and rerun; the rerun resumes and ends with the CSVs of a
-    group that was not stopped."""
+def _train_with_checkpoint_fsync(fault, args, monkeypatch, capfd):
+    """Train in this process with ``fault(name, calls)`` called before each fsync of a checkpoint
+    file (it raises to fail or stop the write; ``calls`` is its own list to count in)."""
     real_fsync, calls = os.fsync, []
 
     def fsync(fd):
         name = os.readlink(f"/proc/self/fd/{fd}")
         if "checkpoint.pt" in name and os.path.isfile(name):
-            calls.append(name)
-            if len(calls) == 2 * KILLED_AT and NAMES[1] in name:  # member 1, the group's second checkpoint
-                raise OSError(errno.ENOSPC, "No space left on device")
+            fault(name, calls)
         return real_fsync(fd)
 
     monkeypatch.setattr(os, "fsync", fsync)
+    try:
+        return run_in_process("qdrl_torchrl.train", *args, cwd=REPO, monkeypatch=monkeypatch, capfd=capfd)
+    finally:
+        monkeypatch.setattr(os, "fsync", real_fsync)
+
+
+def test_a_group_whose_checkpoint_write_fails_resumes_as_the_advice_says(whole, tmp_path, monkeypatch, capfd):
+    """A full disk while the second member's checkpoint is written (at the group's second one):
+    one line that says to free space and rerun; the rerun resumes and ends with the CSVs of a
+    group that was not stopped."""
+    def full_disk(name: str, calls: list) -> None:
+        calls.append(name)
+        if len(calls) == 2 * KILLED_AT and NAMES[1] in name:  # member 1, the group's second checkpoint
+            raise OSError(errno.ENOSPC, "No space left on device")
+
     args = [*TINY, *GROUP, f"out_dir={tmp_path}"]
-    failed = run_in_process("qdrl_torchrl.train", *args, cwd=REPO, monkeypatch=monkeypatch, capfd=capfd)
-    monkeypatch.setattr(os, "fsync", real_fsync)
+    failed = _train_with_checkpoint_fsync(full_disk, args, monkeypatch, capfd)
     assert failed.returncode == 2, failed.stderr
     [line] = [ln for ln in failed.stderr.splitlines() if ln.startswith("error:")]
     assert "no space left" in line and "rerun the same command to resume" in line
@@ -146,20 +157,14 @@ def test_a_second_ctrl_c_during_the_group_checkpoint_leaves_the_old_one(whole, t
     """A second Ctrl-C stops at once (SystemExit 130, from wherever the run is): here while the
     second member's file of the group's second checkpoint is written. The rerun resumes from the
     first and ends with the CSVs of a group that was not stopped."""
-    real_fsync, calls = os.fsync, []
-
-    def fsync(fd):
-        name = os.readlink(f"/proc/self/fd/{fd}")
-        if "checkpoint.pt" in name and os.path.isfile(name) and NAMES[1] in name:
+    def second_ctrl_c(name: str, calls: list) -> None:
+        if NAMES[1] in name:
             calls.append(name)
             if len(calls) == KILLED_AT:
                 raise SystemExit(130)
-        return real_fsync(fd)
 
-    monkeypatch.setattr(os, "fsync", fsync)
     args = [*TINY, *GROUP, f"out_dir={tmp_path}"]
-    stopped = run_in_process("qdrl_torchrl.train", *args, cwd=REPO, monkeypatch=monkeypatch, capfd=capfd)
-    monkeypatch.setattr(os, "fsync", real_fsync)
+    stopped = _train_with_checkpoint_fsync(second_ctrl_c, args, monkeypatch, capfd)
     assert stopped.returncode == 130, stopped.stderr
     rerun = run_in_process("qdrl_torchrl.train", *args, cwd=REPO, monkeypatch=monkeypatch, capfd=capfd)
     assert rerun.returncode == 0, rerun.stderr

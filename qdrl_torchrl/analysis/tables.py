@@ -445,16 +445,21 @@ def aggregates_table(agg: pd.DataFrame) -> Table:
                  [str(e) for e in agg["env"]], agg)
 
 
+def _pair_cells(r) -> tuple[bool, list[str]]:
+    """A pair row's first cells (world, A, B, paper's pair, budget) and whether its budgets agree."""
+    same = r["budget_a"] == r["budget_b"]
+    budget = _fmt_int(r["budget_a"]) if same else f"{_fmt_int(r['budget_a'])} vs {_fmt_int(r['budget_b'])}"
+    return same, [str(r["env"]), str(r["a"]), str(r["b"]), "yes" if r["claim"] else "", budget]
+
+
 def improvement_table(poi: pd.DataFrame) -> Table:
     """Probability of improvement of pairs of configurations (:func:`.robust.improvement_statistics`)."""
     headers = [("World", "World"), ("A", "A"), ("B", "B"), ("Paper's pair", "Paper's pair"), ("Budget", "Budget"),
                ("P(A < B)", "P(A $<$ B)"), ("95% CI", "95\\% CI")]
     cells = []
     for _, r in poi.iterrows():
-        same = r["budget_a"] == r["budget_b"]
-        cells.append([str(r["env"]), str(r["a"]), str(r["b"]), "yes" if r["claim"] else "",
-                      _fmt_int(r["budget_a"]) if same else f"{_fmt_int(r['budget_a'])} vs {_fmt_int(r['budget_b'])}",
-                      _fmt_float(r["poi"]) if same else "not compared", _fmt_interval(r["poi_lo"], r["poi_hi"])])
+        same, pair = _pair_cells(r)
+        cells.append([*pair, _fmt_float(r["poi"]) if same else "not compared", _fmt_interval(r["poi_lo"], r["poi_hi"])])
     cap = ("Probability of improvement: the probability that a run of A needs fewer training steps than a run of B "
            "(ties, such as two runs unsolved at the budget, count half; 0.5: no difference), with its 95% "
            "bootstrap interval (rliable; each sample resampled on its own). Paper's pair: a comparison the paper's "
@@ -494,10 +499,8 @@ def logrank_table(lr: pd.DataFrame) -> Table:
                ("p", "$p$")]
     cells = []
     for _, r in lr.iterrows():
-        same = r["budget_a"] == r["budget_b"]
-        cells.append([str(r["env"]), str(r["a"]), str(r["b"]), "yes" if r["claim"] else "",
-                      _fmt_int(r["budget_a"]) if same else f"{_fmt_int(r['budget_a'])} vs {_fmt_int(r['budget_b'])}",
-                      _fmt_median(r["median_a"], r["budget_a"]), _fmt_median(r["median_b"], r["budget_b"]),
+        same, pair = _pair_cells(r)
+        cells.append([*pair, _fmt_median(r["median_a"], r["budget_a"]), _fmt_median(r["median_b"], r["budget_b"]),
                       _fmt_float(r["chi2"]) if same else "not compared", _fmt_p(r["p"])])
     cap = ("Log-rank test (lifelines) of two configurations' fraction solved by step t, unsolved runs censored at "
            "the budget: two-sided p of the chi-square statistic (1 degree of freedom). Cells of different budgets "
