@@ -16,7 +16,6 @@ from __future__ import annotations
 import difflib
 import functools
 import typing
-import dataclasses
 from dataclasses import dataclass, field, fields, is_dataclass
 from pathlib import Path
 from typing import Any, Dict, List, Optional
@@ -26,6 +25,7 @@ from omegaconf import MISSING, DictConfig, OmegaConf
 
 from qdrl_torchrl.models.circuits import CircuitFields
 from qdrl_torchrl.resources import CONF_DIR
+from qdrl_torchrl.schema_help import keys_help
 
 MAX_LAYERS = 200
 
@@ -167,9 +167,7 @@ ConfigStore.instance().store(name="schema", node=Config)
 
 
 def _schema_keys() -> str:
-    from qdrl_torchrl.schema_help import keys_help
-
-    return keys_help().replace("$", "$$")  # Hydra fills its help in as a string.Template
+    return keys_help(Config).replace("$", "$$")  # Hydra fills its help in as a string.Template
 
 
 # ``train --help`` lists every key with its comment above (conf/config.yaml's hydra.help.footer)
@@ -194,7 +192,7 @@ def user_groups(conf_dir: Path | list[Path] = CONF_DIR) -> list[str]:
                    if p.is_dir() and p.name != "hydra"})
 
 
-def _flag_values(argv: list[str], *names: str) -> list[str]:
+def flag_values(argv: list[str], *names: str) -> list[str]:
     """The values of a command-line flag given as ``--flag VALUE`` or ``--flag=VALUE``."""
     values = []
     for i, arg in enumerate(argv):
@@ -228,8 +226,8 @@ def config_dirs(argv: list[str]) -> list[Path]:
     """Where a command's config groups come from: the primary directory (the package's ``conf/``,
     or ``--config-path DIR``), then ``--config-dir DIR`` and ``hydra.searchpath=[file://DIR]``:
     e.g. a circuit of your own, ``DIR/circuit/mine.yaml``, is ``arch=pqc circuit=mine``."""
-    primary = [Path(p) for p in _flag_values(argv, "--config-path", "-cp")] or [CONF_DIR]
-    extra = [Path(p) for p in _flag_values(argv, "--config-dir", "-cd")]
+    primary = [Path(p) for p in flag_values(argv, "--config-path", "-cp")] or [CONF_DIR]
+    extra = [Path(p) for p in flag_values(argv, "--config-dir", "-cd")]
     return [*primary, *extra, *searchpath_dirs(command_line_overrides(argv))]
 
 
@@ -673,62 +671,6 @@ def check_gym_env(gym_id: str) -> None:
                           "one-dimensional float32 Box")
 
 
-# -- the command line, end to end: before Hydra runs -------------------------------------------
-
-def check_command_line(argv: list[str]) -> DictConfig | None:
-    """Refuse bad overrides before Hydra runs: malformed, unknown keys and choices, and anything
-    that does not compose, so the error is one line.
-
-    A single run (``key=value`` words, optionally ``--config-dir DIR`` or a saved run's
-    ``--config-path DIR --config-name config``) is composed here once and its composed config
-    returned: the run goes on from it (``train.run``: checked and planned once, before its run dir
-    exists), without Hydra's job machinery, so nothing like ``outputs/<date>/`` is written. A
-    multirun (``-m``) is checked value by value through the run plan (a dry run,
-    ``plan.make_plan``): each value of each sweep once, the other sweeps at their first value,
-    before Hydra launches anything; it returns None, as do Hydra's own modes (``--help``,
-    ``--cfg``, ...)."""
-    dirs = config_dirs(argv)
-    _check_words(argv)
-    overrides = command_line_overrides(argv)
-    check_overrides(overrides, dirs)
-    flags = [a for i, a in enumerate(argv) if a.startswith("-") and not (i and argv[i - 1] in FLAGS_WITH_VALUE)]
-    modes = sorted({HYDRA_MODES[f.split("=", 1)[0]] for f in flags if f.split("=", 1)[0] in HYDRA_MODES})
-    if len(modes) > 1:  # Hydra would raise a ValueError (a traceback) for these
-        raise ConfigError(f"{' and '.join(modes)} together; expected at most one of "
-                          f"{', '.join(sorted(set(HYDRA_MODES.values())))}")
-    ours = {"-m", "--multirun", "--config-dir", "-cd", "--config-path", "-cp", "--config-name", "-cn"}
-    if any(f.split("=", 1)[0] not in ours for f in flags):
-        return None  # --help, --cfg, ...: Hydra's own modes
-    multirun = bool({"-m", "--multirun"} & set(flags))
-    name = (_flag_values(argv, "--config-name", "-cn") or ["config"])[-1]
-    extra = _flag_values(argv, "--config-dir", "-cd")
-    search = []
-    if extra:  # --config-dir DIR: the same search path for the probe
-        path = ",".join(f"file://{Path(d).resolve()}" for d in extra)
-        search = [f"hydra.searchpath=[{path}]"]
-    from hydra import compose, initialize_config_dir
-
-    def composed(probe: list[str], **kwargs) -> DictConfig:
-        try:
-            return compose(name, overrides=[*probe, *search], **kwargs)
-        except Exception as exc:  # Hydra's composition errors
-            raise ConfigError(_circuit_file_error(probe, dirs) or one_line(exc, probe)) from None
-
-    with initialize_config_dir(config_dir=str(dirs[0].resolve()), version_base="1.3"):
-        runs = [overrides]
-        hydra_cfg = composed(sweep_probes(overrides)[0] if multirun else overrides, return_hydra_config=True).hydra
-        if multirun:  # the sweep a config file names (hydra.sweeper.params) is swept as well
-            runs = sweep_probes(with_sweeper_params(hydra_cfg.sweeper.get("params"), overrides))
-        for probe in runs:
-            cfg = composed(probe)
-            check_code_on_command_line(cfg, overrides, hydra_cfg)
-            if multirun:
-                from qdrl_torchrl.plan import make_plan
-
-                make_plan(to_config(cfg))
-    return None if multirun else cfg
-
-
 #: The config keys whose value can name a Python module that using the value imports (so runs
 #: its code): a logger factory (``module:function``), a gymnasium id (``module:Env-v0``),
 #: Hydra's callbacks (their ``_target_``). Their value is used only when the key is set on the
@@ -765,7 +707,7 @@ def check_code_on_command_line(cfg, overrides: list[str], hydra_cfg=None) -> Non
                               f"(e.g. '{key}=...' with that value): a config file never imports a module")
 
 
-def _check_words(argv: list[str]) -> None:
+def check_words(argv: list[str]) -> None:
     """A word that is no flag and no ``key=value`` is most often a value with a space that the
     shell split (``out_dir=/tmp/my runs``): say how to quote it."""
     for i, arg in enumerate(argv):
@@ -777,7 +719,7 @@ def _check_words(argv: list[str]) -> None:
         raise ConfigError(f"{arg!r} is not key=value; {hint}")
 
 
-def _circuit_file_error(overrides: list[str], dirs: list[Path]) -> str | None:
+def circuit_file_error(overrides: list[str], dirs: list[Path]) -> str | None:
     """When composing failed on a circuit file: its own error, naming the file, line and key."""
     from qdrl_torchrl.models.circuits import read_circuit_file
 

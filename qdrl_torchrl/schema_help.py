@@ -6,7 +6,12 @@ A field's comment is the one on its line (``solved_threshold: ... = None  # null
 comment lines right above it; a section's is the one on its line, else the first sentence of its
 docstring.
 
->>> print(keys_help().splitlines()[0])
+The schema class is an argument (``keys_help(Config)``): this module imports nothing of the
+package, so that ``config.py`` can import it (a default of ``Config`` made the two import each
+other).
+
+>>> from qdrl_torchrl.config import Config
+>>> print(keys_help(Config).splitlines()[0])
 Keys (the typed schema, qdrl_torchrl/config.py; set any as key=value):
 """
 from __future__ import annotations
@@ -55,10 +60,8 @@ def _first_sentence(doc: str | None) -> str:
     return text.split(". ")[0].rstrip(".") if text else ""
 
 
-def key_comments(cls=None, prefix: str = "") -> list[tuple[str, str, str]]:
-    """``(key, type, comment)`` for every key of the schema, sections before their keys."""
-    if cls is None:
-        from qdrl_torchrl.config import Config as cls
+def key_comments(cls, prefix: str = "") -> list[tuple[str, str, str]]:
+    """``(key, type, comment)`` for every key of the schema dataclass ``cls``, sections before their keys."""
     hints = typing.get_type_hints(cls)
     comments = _field_comments(cls)
     rows = []
@@ -75,9 +78,9 @@ def key_comments(cls=None, prefix: str = "") -> list[tuple[str, str, str]]:
     return rows
 
 
-def keys_help() -> str:
-    """The key reference as text, one key a line (type, then its comment)."""
-    rows = key_comments()
+def keys_help(cls) -> str:
+    """The key reference of the schema dataclass ``cls`` as text, one key a line (type, then its comment)."""
+    rows = key_comments(cls)
     width = max(len(k) for k, _, _ in rows)
     type_width = max(len(t) for _, t, _ in rows)
     lines = ["Keys (the typed schema, qdrl_torchrl/config.py; set any as key=value):"]

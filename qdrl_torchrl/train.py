@@ -24,7 +24,8 @@ import hydra
 import torch
 from omegaconf import DictConfig, OmegaConf
 
-from qdrl_torchrl.config import CONF_DIR, ConfigError, check_overrides, to_config
+from qdrl_torchrl.command_line import check_command_line
+from qdrl_torchrl.config import CONF_DIR, ConfigError, command_line_overrides, flag_values, to_config
 from qdrl_torchrl.plan import RunPlan, make_plan
 from qdrl_torchrl.quiet import quiet_torchrl
 from qdrl_torchrl.rundir import VOLATILE_KEYS  # keys a resumed run may change (what it computes does not)
@@ -160,10 +161,9 @@ def member_rerun(argv: list[str], cfg: DictConfig) -> list[int] | None:
     whose meta.json names its group): that seed alone, as the member it was (a group of one: its
     CSVs are the member's), said in one line first; None for any other command. ``lockstep=K``
     or ``seed=N`` on the command line: the group the command asks for, as for any config."""
-    from qdrl_torchrl.config import _flag_values, command_line_overrides
     from qdrl_torchrl.rundir import META, RunFileError, read_meta
 
-    paths = _flag_values(argv, "--config-path", "-cp")
+    paths = flag_values(argv, "--config-path", "-cp")
     lockstep = cfg.get("lockstep", 1)
     if not paths or not isinstance(lockstep, int) or lockstep <= 1:
         return None
@@ -368,10 +368,6 @@ def hydra_main(cfg: DictConfig) -> None:
         fail(str(exc))
 
 
-# The command line is checked in qdrl_torchrl.config (one place for every one-line refusal).
-from qdrl_torchrl.config import check_command_line, command_line_overrides, one_line, sweep_probes  # noqa: E402,F401
-
-
 def main() -> None:
     try:
         _main()
@@ -411,11 +407,10 @@ def _main() -> None:
 def warn_other_cpu(argv: list[str]) -> None:
     """A rerun from a saved run's config (``--config-path RUN_DIR``) made with native kernels on
     another CPU model: one warning line (``kernels.other_cpu_warning``)."""
-    from qdrl_torchrl.config import _flag_values
     from qdrl_torchrl.kernels import other_cpu_warning
     from qdrl_torchrl.rundir import META, RunFileError, read_meta
 
-    for path in _flag_values(argv, "--config-path", "-cp")[-1:]:
+    for path in flag_values(argv, "--config-path", "-cp")[-1:]:
         try:
             meta = read_meta(Path(path)) if (Path(path) / META).is_file() else {}
         except RunFileError:

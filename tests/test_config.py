@@ -181,7 +181,7 @@ def test_good_overrides_pass():
 
 
 def test_a_multirun_is_probed_once_per_value_not_per_combination():
-    from qdrl_torchrl.train import sweep_probes
+    from qdrl_torchrl.config import sweep_probes
 
     assert sweep_probes(["a=1,2", "+b=x,y,x", "c=3", "d=range(0,2)"]) == [
         ["a=1", "+b=x", "c=3", "d=0"],
@@ -393,7 +393,8 @@ def test_a_sweep_files_own_params_are_probed_with_the_command_lines(tmp_path):
     sweeper takes them: a command-line key replaces the file's, the other keys stay (the noise
     sweep's ``seed: 0`` is what its lockstep groups need), and a bad value in the file is refused
     with one line before anything launches."""
-    from qdrl_torchrl.config import check_command_line, with_sweeper_params
+    from qdrl_torchrl.command_line import check_command_line
+    from qdrl_torchrl.config import with_sweeper_params
 
     assert with_sweeper_params({"+model": "a,b", "seed": 0, "arch.noise": "1e-4,1e-3"},
                                ["+model=b", "out_dir=x"]) == ["+model=b", "seed=0", "arch.noise=1e-4,1e-3", "out_dir=x"]

@@ -25,7 +25,7 @@ def _leaf_keys(cls, prefix=""):
 
 
 def test_every_key_of_the_schema_has_a_comment():
-    rows = key_comments()
+    rows = key_comments(Config)
     keys = [k for k, t, _ in rows if t != "section"]
     assert keys == list(_leaf_keys(Config))
     assert [k for k, _, c in rows if not c] == []
@@ -38,7 +38,7 @@ def test_train_help_shows_each_keys_comment(tmp_path):
     start = lines.index("Keys (the typed schema, qdrl_torchrl/config.py; set any as key=value):")
     shown = {m.group(1): (m.group(2), m.group(3)) for ln in lines[start + 1:]
              if (m := re.match(r"  (\S+)\s+(section|\S+(?: \| \S+)*)\s+(.+)$", ln))}
-    for key, tp, comment in key_comments():
+    for key, tp, comment in key_comments(Config):
         assert shown[key] == (tp, comment), key
     assert shown["env.solved_threshold"] == ("float | null", "null: no solve criterion, the full budget runs")
     assert shown["run_dir"][1] == "null: ${out_dir}/<env>-<arch>-<size>-seed<seed>"  # a $ shown as written

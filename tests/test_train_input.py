@@ -97,7 +97,8 @@ def test_unknown_circuit_says_where_your_own_go(tmp_path, monkeypatch, capsys):
 def test_a_circuit_of_your_own_from_your_own_directory(tmp_path, monkeypatch, capsys):
     """--config-dir DIR and hydra.searchpath=[file://DIR] both find DIR/circuit/mine.yaml (the
     package's configs stay where they are: this works the same from a wheel); the run trains."""
-    from qdrl_torchrl.config import check_command_line, to_config
+    from qdrl_torchrl.command_line import check_command_line
+    from qdrl_torchrl.config import to_config
     from qdrl_torchrl.plan import make_plan
 
     own = circuit_dir(tmp_path)

@@ -9,6 +9,7 @@ import gymnasium as gym
 import torch
 from torchrl.envs import GymWrapper, RewardSum, TransformedEnv
 
+from qdrl_torchrl.envs import register_envs
 from qdrl_torchrl.envs.gym_baselines import make_cartpole, make_frozenlake
 
 ENV_KINDS = ("turtlebot", "frozenlake", "cartpole", "gym")
@@ -91,8 +92,7 @@ def make_gym_env(kind: str, gym_id: str, *, max_episode_steps: int, render_mode:
     """Build one gymnasium env of the given kind (see ``conf/env/*.yaml``); ``turtlebot``: the
     Turtlebot worlds' keyword arguments (:func:`world_options`), unused by the other kinds."""
     if kind == "turtlebot":
-        import qdrl_torchrl  # noqa: F401  (registers the Turtlebot ids)
-
+        register_envs()  # the Turtlebot ids (done once on import of the package; a no-op here then)
         return gym.make(gym_id, max_episode_steps=max_episode_steps, render_mode=render_mode, **turtlebot)
     if kind == "frozenlake":
         return make_frozenlake(max_episode_steps, render_mode=render_mode)
