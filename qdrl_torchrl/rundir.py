@@ -9,10 +9,16 @@ Layout (stable; the analysis reads it)::
                          TorchRL ``CSVLogger``; read by :func:`read_scalars`)
         checkpoint.pt    latest checkpoint (resume point; ``training/checkpoint.py``)
         summary.json     :class:`Summary`, written last and atomically: its presence means "complete"
+        curve.png        the learning curve, drawn once the run is complete (``analysis/run_curve.py``)
         .lock            held (``fcntl.flock``) by the process training in the directory
 
-Everything that reads or writes these files goes through this module: training
-(``training/loop.py``, ``train.py``), ``evaluate.py`` and the analysis (``analysis/loading.py``).
+:class:`RunDir` is the one way into a run directory: every path above, and the readers and
+writers of its files, are its properties and methods; nothing outside this module joins a run
+directory's path by hand (``tests/test_run_dir_paths.py`` fails on one). Training (``train.py``,
+``training/``), ``evaluate.py``, ``load_run`` (``trained.py``) and the analysis
+(``analysis/loading.py``) all go through it. (The module-level ``add_to_meta``,
+``record_resume``, ``truncate_scalars``, ``remove_empty_dirs`` and ``CHECKPOINT`` are RunDir's
+implementation, still imported by the training loop until its rewrite, issue #34.)
 
 * :class:`Meta` and :class:`Summary` check every field on read (a wrong type is one
   :class:`RunFileError` line naming the file and the key); :class:`RunConfig` is what the
@@ -22,7 +28,7 @@ Everything that reads or writes these files goes through this module: training
   each step once, so a repeated step means a file appended to by a restart, or edited.
 * :class:`ScalarLogger` writes the CSVs (TorchRL's format, byte for byte). A restart without a
   checkpoint starts them afresh; a resume first checks them against what the checkpoint recorded
-  (:func:`scalar_record`, :func:`truncate_scalars`); a file deleted or cut while the run writes it
+  (:meth:`RunDir.scalar_record`, :func:`truncate_scalars`); a file deleted or cut while the run writes it
   is written again in full from the logger's own record; a full disk is one line.
 * Every file is created with the mode the user's umask gives (0644 under umask 0022).
 """
@@ -59,8 +65,12 @@ SUMMARY = "summary.json"
 #: one of them, ``{}`` say, is not a finished run's).
 SUMMARY_REQUIRED = ("complete", "solved", "iterations", "max_iterations", "best_eval_reward")
 CHECKPOINT = "checkpoint.pt"
+CURVE = "curve.png"
 LOCK = ".lock"
 SCALARS = "scalars"
+#: Every name a run directory's own files and folders have (tests/test_run_dir_paths.py: no
+#: module but this one spells them as a path).
+NAMES = (CONFIG, META, SUMMARY, CHECKPOINT, CURVE, LOCK, SCALARS)
 #: A directory holding one of these is a run directory.
 RUN_MARKERS = (META, SUMMARY, CONFIG)
 #: Config keys that do not change what a run computes: a resumed run may differ in them.
@@ -548,16 +558,10 @@ def make_meta(seed: int, name: str, eval_mode: str, command: str | None = None) 
     }
 
 
-def read_meta(run_dir: Path) -> dict:
-    """``meta.json`` of ``run_dir`` ({} if there is none yet), every field checked, or one line."""
-    meta = Meta.read(Path(run_dir) / META)
-    return {} if meta is None else meta.to_dict()
-
-
 def add_to_meta(run_dir: Path, **fields_) -> None:
     """Add what is known only once the run is built (its parameter count) to ``meta.json``, so
     that a run still going, or stopped, shows it too."""
-    meta = read_meta(run_dir)
+    meta = RunDir(run_dir).meta_fields()
     if any(meta.get(k) != v for k, v in fields_.items()):
         new = {**meta, **fields_}
         Meta.from_dict(new, Path(run_dir) / META)  # what is written is what a reader accepts
@@ -573,13 +577,7 @@ def record_resume(run_dir: Path, iteration: int, command: str | None = None) -> 
               "command": command if command is not None else command_as_typed(),
               "host": platform.node(), "versions": package_versions(), "code": code_version(),
               "cpu": kernels.cpu()}
-    add_to_meta(run_dir, resumes=[*(read_meta(run_dir).get("resumes") or []), resume])
-
-
-def read_summary(run_dir: Path) -> dict | None:
-    """The run's summary if the run completed, else None; ``RunFileError`` if it is unreadable."""
-    summary = Summary.read(Path(run_dir) / SUMMARY)
-    return summary.to_dict() if summary is not None and summary.is_complete else None
+    add_to_meta(run_dir, resumes=[*(RunDir(run_dir).meta_fields().get("resumes") or []), resume])
 
 
 def symlinked_part(run_dir: Path) -> Path | None:
@@ -592,7 +590,7 @@ def symlinked_part(run_dir: Path) -> Path | None:
     return None
 
 
-def check_no_symlinks(run_dir: Path) -> None:
+def _check_no_symlinks(run_dir: Path) -> None:
     """Refuse (one ``RunFileError`` line naming it) a run dir with a symbolic link inside: a run
     writes and deletes its files (``.lock``, ``curve.png``, the CSVs under ``scalars``), and must
     never do so through a link to somewhere outside it."""
@@ -686,18 +684,6 @@ def _read_line_by_line(path: Path, data: bytes):
                       stacklevel=3)
     return pd.DataFrame({"step": step[good].astype("int64").to_numpy(),
                          "value": value[good].astype("float64").to_numpy()})
-
-
-def scalar_names(run_dir: Path) -> list[str]:
-    """The scalars a run logged: ``["eval/reward_mean", ...]`` (file names under ``scalars/``)."""
-    base = Path(run_dir) / SCALARS
-    if not base.is_dir():
-        return []
-    return sorted(p.relative_to(base).with_suffix("").as_posix() for p in base.rglob("*.csv"))
-
-
-def scalar_path(run_dir: Path, name: str) -> Path:
-    return Path(run_dir) / SCALARS / f"{name}.csv"
 
 
 # ----------------------------------------------------------------------------- scalars: writing
@@ -847,19 +833,19 @@ def __getattr__(name: str):
 def start_scalars_afresh(run_dir: Path) -> list[str]:
     """Remove the scalar CSVs of a run that restarts from iteration 0 (no checkpoint: a kill or a
     full disk before the first one, a deleted checkpoint), so its CSVs are not appended to."""
-    run_dir = Path(run_dir)
-    check_no_symlinks(run_dir)  # never delete through a link
+    rd = RunDir(run_dir)
+    rd.check_no_symlinks()  # never delete through a link
     removed = []
-    for name in scalar_names(run_dir):
-        scalar_path(run_dir, name).unlink()
+    for name in rd.scalar_names():
+        rd.scalar_path(name).unlink()
         removed.append(name)
     if removed:
         print(f"starting afresh (no checkpoint): removed the {len(removed)} scalar CSVs of an earlier start "
-              f"in {run_dir / SCALARS}", flush=True)
+              f"in {rd.scalars_path}", flush=True)
     return removed
 
 
-def scalar_record(run_dir: Path) -> dict:
+def _scalar_record(run_dir: Path) -> dict:
     """What a checkpoint records of the scalar CSVs: per file (``eval/reward_mean.csv``) its lines
     and their sha256, so a resume can tell a file that lost lines or changed."""
     run_dir = Path(run_dir)
@@ -901,7 +887,7 @@ def truncate_scalars(scalars_dir: Path, last_step: int, record: dict | None = No
     """Before a resume from the checkpoint at ``last_step``: check every CSV and drop what was
     logged after the checkpoint (the resumed run logs it again).
 
-    With the checkpoint's ``record`` (:func:`scalar_record`), each file must still begin with the
+    With the checkpoint's ``record`` (:meth:`RunDir.scalar_record`), each file must still begin with the
     lines the checkpoint saw: a file deleted, cut or changed refuses the resume (one line with the
     fix), since the resumed run would have gaps. Without one (a checkpoint from before records),
     lines after ``last_step``, a cut-short last line and lines that do not parse are dropped.
@@ -951,7 +937,7 @@ def truncate_scalars(scalars_dir: Path, last_step: int, record: dict | None = No
 # ----------------------------------------------------------------------------- what a checkpoint fits
 
 
-def trained_on(run_dir: Path, n_features: int, n_actions: int) -> dict:
+def _trained_on(run_dir: Path, n_features: int, n_actions: int) -> dict:
     """What a checkpoint of ``run_dir`` is trained on: the world, the observation and action
     specs, and the run's config (without the volatile keys) and its sha256."""
     config = _config_dict(Path(run_dir) / CONFIG)
@@ -972,7 +958,7 @@ def _flat(d: Any, prefix: str = "") -> dict:
 
 
 def trained_on_mismatch(saved: dict, expected: dict) -> list[str]:
-    """What differs between a checkpoint's :func:`trained_on` and the run's: ``key saved vs expected``."""
+    """What differs between a checkpoint's :meth:`RunDir.trained_on` and the run's: ``key saved vs expected``."""
     out = []
     for key in ("env.name", "env.kind", "env.gym_id"):
         a, b = _get(saved, key), _get(expected, key)
@@ -1025,23 +1011,54 @@ class RunDir:
     scalars_path = property(lambda self: self.path / SCALARS)
     lock_path = property(lambda self: self.path / LOCK)
 
+    curve_path = property(lambda self: self.path / CURVE)
+
     def is_run(self) -> bool:
+        """Whether the directory holds one of a run's marker files (meta, summary or config)."""
         return any((self.path / m).exists() for m in RUN_MARKERS)
 
     def scalar_path(self, name: str) -> Path:
-        return scalar_path(self.path, name)
+        """The CSV of the scalar ``name`` (``eval/reward_mean`` -> ``scalars/eval/reward_mean.csv``)."""
+        return self.scalars_path / f"{name}.csv"
 
     def scalar_names(self) -> list[str]:
-        return scalar_names(self.path)
+        """The scalars the run logged: ``["eval/reward_mean", ...]`` (file names under ``scalars/``)."""
+        base = self.scalars_path
+        if not base.is_dir():
+            return []
+        return sorted(p.relative_to(base).with_suffix("").as_posix() for p in base.rglob("*.csv"))
 
     def read_config(self):
+        """``config.yaml`` as OmegaConf read it (``RunFileError``, one line, if it does not read)."""
         return read_config(self.config_path)
 
     def read_meta(self, fix: bool = True) -> Meta | None:
         return Meta.read(self.meta_path, fix)
 
+    def meta_fields(self) -> dict:
+        """``meta.json``'s fields ({} if there is none yet), every one checked, or one line."""
+        meta = self.read_meta()
+        return {} if meta is None else meta.to_dict()
+
     def read_summary(self, fix: bool = True) -> Summary | None:
         return Summary.read(self.summary_path, fix)
+
+    def complete_summary(self) -> dict | None:
+        """The summary of a complete run, else None; ``RunFileError`` if it is unreadable."""
+        summary = self.read_summary()
+        return summary.to_dict() if summary is not None and summary.is_complete else None
+
+    def check_no_symlinks(self) -> None:
+        """Refuse a symbolic link inside the directory (one ``RunFileError`` line naming it)."""
+        _check_no_symlinks(self.path)
+
+    def scalar_record(self) -> dict:
+        """What a checkpoint records of the scalar CSVs (:func:`_scalar_record`)."""
+        return _scalar_record(self.path)
+
+    def trained_on(self, n_features: int, n_actions: int) -> dict:
+        """What a checkpoint of this run is trained on (:func:`_trained_on`)."""
+        return _trained_on(self.path, n_features, n_actions)
 
     def read_scalar(self, name: str):
         """One scalar as a float pandas Series by step (sorted; a repeated step refused)."""
@@ -1084,3 +1101,6 @@ class RunDir:
 
     def truncate_scalars(self, last_step: int, record: dict | None = None) -> None:
         truncate_scalars(self.scalars_path, last_step, record)
+
+    def remove_empty_dirs(self) -> None:
+        remove_empty_dirs(self.path)

@@ -13,23 +13,31 @@ Multirun sweeps: ``python -m qdrl_torchrl.train -m +sweep=static_3x3`` (see ``co
 
 from __future__ import annotations
 
-import os
+import contextlib
 import dataclasses
+import os
 import secrets
 import shlex
+import signal
 import sys
 from pathlib import Path
 
 import hydra
 import torch
+from hydra.core.hydra_config import HydraConfig
+from hydra.types import RunMode
 from omegaconf import DictConfig, OmegaConf
 
+from qdrl_torchrl import kernels
 from qdrl_torchrl.command_line import check_command_line
 from qdrl_torchrl.config import CONF_DIR, ConfigError, command_line_overrides, flag_values, to_config
 from qdrl_torchrl.plan import RunPlan, make_plan
 from qdrl_torchrl.quiet import quiet_torchrl
 from qdrl_torchrl.rundir import VOLATILE_KEYS  # keys a resumed run may change (what it computes does not)
-from qdrl_torchrl.rundir import check_no_symlinks as rundir_check_no_symlinks
+from qdrl_torchrl.rundir import RunDir, RunFileError, command_as_typed, make_meta, run_name
+from qdrl_torchrl.training import run_dir as rd
+from qdrl_torchrl.training.signals import Interrupted, StopRequest, pass_on, start_resource_tracker_without
+from qdrl_torchrl.training.threads import available_cores, parallel_jobs_of
 
 
 def fail(message: str) -> None:
@@ -39,11 +47,6 @@ def fail(message: str) -> None:
 
 def parallel_jobs() -> int:
     """Runs sharing this machine's cores: a local joblib sweep runs ``n_jobs`` at a time."""
-    from hydra.core.hydra_config import HydraConfig
-    from hydra.types import RunMode
-
-    from qdrl_torchrl.training.threads import available_cores, parallel_jobs_of
-
     n_jobs = None
     if HydraConfig.initialized() and HydraConfig.get().mode == RunMode.MULTIRUN:
         n_jobs = HydraConfig.get().launcher.get("n_jobs")
@@ -57,36 +60,32 @@ def prepare_run_dir(plan: RunPlan, resolved: dict) -> tuple[RunPlan, dict]:
     Without ``seed``, the run is the one run of the same config under ``out_dir`` (resumed or
     skipped), else a new run with a seed drawn from the OS.
     """
-    from qdrl_torchrl.training import run_dir as rd
-    from qdrl_torchrl.training import run_files
-
     config = plan.config
     seed = config.seed
     run_dir = Path(config.run_dir) if config.run_dir else None
     resolved = OmegaConf.create(resolved)
-    if seed is None and run_dir is not None and (run_dir / run_files.CONFIG).is_file():
-        seed = run_files.read_config(run_dir / run_files.CONFIG).seed  # resume an OS-seeded run
+    if seed is None and run_dir is not None and RunDir(run_dir).config_path.is_file():
+        seed = RunDir(run_dir).read_config().seed  # resume an OS-seeded run
     if seed is None and run_dir is None:
-        prefix = run_files.run_name(config.env.name, plan.arch, plan.size, seed="")
+        prefix = run_name(config.env.name, plan.arch, plan.size, seed="")
         same = rd.same_config_runs(Path(config.out_dir), prefix, resolved, VOLATILE_KEYS)
-        incomplete = [d for d in same if run_files.read_summary(d) is None]
+        incomplete = [d for d in same if RunDir(d).complete_summary() is None]
         if len(incomplete) > 1:
             raise ConfigError(f"{len(incomplete)} incomplete runs of this config in out_dir={config.out_dir}: "
                               f"{', '.join(d.name for d in incomplete)}; expected seed=N or run_dir=... "
                               "to say which one to resume")
         if same:
             found = (incomplete or same)[0]
-            seed = run_files.read_config(found / run_files.CONFIG).seed
+            seed = RunDir(found).read_config().seed
             if incomplete:
                 print(f"resuming the incomplete run of this config: {found} (seed={seed}); "
                       "pass seed=N for a new run")
     if seed is None:
         seed = secrets.randbelow(2**31)
-    run_dir = run_dir or Path(config.out_dir) / run_files.run_name(config.env.name, plan.arch, plan.size, seed)
+    run_dir = run_dir or Path(config.out_dir) / run_name(config.env.name, plan.arch, plan.size, seed)
     resolved.seed = seed
-    saved = run_dir / run_files.CONFIG
-    if saved.is_file():
-        diff = rd.config_diff(run_files.read_config(saved), resolved, VOLATILE_KEYS)
+    if RunDir(run_dir).config_path.is_file():
+        diff = rd.config_diff(RunDir(run_dir).read_config(), resolved, VOLATILE_KEYS)
         if diff:
             raise ConfigError(f"run_dir={run_dir} holds a run with a different config "
                               f"(keys differ: {', '.join(diff)}); expected the same config or a new run_dir")
@@ -95,8 +94,6 @@ def prepare_run_dir(plan: RunPlan, resolved: dict) -> tuple[RunPlan, dict]:
 
 def check_resources(plan: RunPlan) -> None:
     """What must hold before a run dir is made: the device, the output folder, the memory."""
-    from qdrl_torchrl.training import run_dir as rd
-
     config = plan.config
     rd.check_device(config.device)
     if config.run_dir:
@@ -119,11 +116,6 @@ def job_command() -> str:
     """The command that runs this one run: as typed for a single run; for a job of a multirun,
     whose process is the launcher's (a joblib worker, a SLURM job), the entry point with this
     job's own overrides (``python -m qdrl_torchrl.train +model=nn-16x16 seed=3``)."""
-    from hydra.core.hydra_config import HydraConfig
-    from hydra.types import RunMode
-
-    from qdrl_torchrl.training.run_files import command_as_typed
-
     if HydraConfig.initialized() and HydraConfig.get().mode == RunMode.MULTIRUN:
         return shlex.join([sys.executable, "-m", "qdrl_torchrl.train", *HydraConfig.get().overrides.task])
     return command_as_typed()
@@ -141,8 +133,6 @@ def run(cfg: DictConfig, members: list[int] | None = None) -> dict | None:
 
     check -> plan -> loop: the config is checked once (``to_config``), the plan made once
     (``plan.make_plan``), and only the plan goes on."""
-    from qdrl_torchrl import kernels
-
     config = to_config(cfg)
     if config.kernels != kernels.current():
         raise ConfigError(f"kernels={config.kernels}, but this process runs {kernels.current()} kernels (torch read "
@@ -161,8 +151,6 @@ def member_rerun(argv: list[str], cfg: DictConfig) -> list[int] | None:
     whose meta.json names its group): that seed alone, as the member it was (a group of one: its
     CSVs are the member's), said in one line first; None for any other command. ``lockstep=K``
     or ``seed=N`` on the command line: the group the command asks for, as for any config."""
-    from qdrl_torchrl.rundir import META, RunFileError, read_meta
-
     paths = flag_values(argv, "--config-path", "-cp")
     lockstep = cfg.get("lockstep", 1)
     if not paths or not isinstance(lockstep, int) or lockstep <= 1:
@@ -170,7 +158,7 @@ def member_rerun(argv: list[str], cfg: DictConfig) -> list[int] | None:
     if any(o.lstrip("+~").split("=", 1)[0] in ("lockstep", "seed") for o in command_line_overrides(argv)):
         return None
     try:
-        group = read_meta(Path(paths[-1])).get("lockstep") if (Path(paths[-1]) / META).is_file() else None
+        group = RunDir(paths[-1]).meta_fields().get("lockstep")
     except RunFileError:
         group = None
     if not isinstance(group, dict):
@@ -193,10 +181,6 @@ def run_job(plan: RunPlan, resolved: dict) -> dict | None:
     ``scontrol requeue``s the job and exits, or, after ``max_num_timeout`` time limits, fails the
     run's job. SIGTERM (``scancel``, ``scontrol requeue``, a preemption) exits 143: SLURM requeues
     the job or has cancelled it."""
-    import signal
-
-    from qdrl_torchrl.training.signals import Interrupted, StopRequest, pass_on, start_resource_tracker_without
-
     start_resource_tracker_without(signal.SIGUSR2)
     with StopRequest():
         try:
@@ -213,10 +197,7 @@ def run_job(plan: RunPlan, resolved: dict) -> dict | None:
 def run_plan(plan: RunPlan, resolved: dict, members: list[int] | None = None) -> dict | None:
     """Run (or resume, or skip) the run of ``plan``; ``resolved`` is its config as saved;
     ``members``: of a lockstep group, only these seeds."""
-    from qdrl_torchrl.training import run_files
-    from qdrl_torchrl.training.loop import train
-    from qdrl_torchrl.training.run_dir import RunLock
-    from qdrl_torchrl.training.signals import Interrupted
+    from qdrl_torchrl.training.loop import train  # TorchRL: loaded once a run trains (not for --help)
 
     check_resources(plan)
     torch.set_num_threads(plan.torch_threads)
@@ -224,7 +205,8 @@ def run_plan(plan: RunPlan, resolved: dict, members: list[int] | None = None) ->
         return run_group(plan, resolved, members)
     plan, resolved = prepare_run_dir(plan, resolved)
     run_dir, seed = plan.run_dir, plan.seed
-    done = run_files.read_summary(run_dir)
+    files = RunDir(run_dir)
+    done = files.complete_summary()
     if done is not None:
         print(f"complete already, skipped: {run_dir}")
         return done
@@ -232,23 +214,19 @@ def run_plan(plan: RunPlan, resolved: dict, members: list[int] | None = None) ->
         run_dir.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise ConfigError(f"cannot create run_dir={run_dir} ({exc.strerror}); expected a writable out_dir") from None
-    rundir_check_no_symlinks(run_dir)
-    with RunLock(run_dir):
-        done = run_files.read_summary(run_dir)  # another process may have finished it meanwhile
+    files.check_no_symlinks()
+    with rd.RunLock(run_dir):
+        done = files.complete_summary()  # another process may have finished it meanwhile
         if done is not None:
             print(f"complete already, skipped: {run_dir}")
             return done
-        if not (run_dir / run_files.CONFIG).is_file():
-            run_files.write_atomic(run_dir / run_files.CONFIG, OmegaConf.to_yaml(OmegaConf.create(resolved)))
+        if not files.config_path.is_file():
+            files.write_config(OmegaConf.to_yaml(OmegaConf.create(resolved)))
         command = job_command()
-        meta = run_files.make_meta(seed, run_dir.name, plan.eval_mode, command)
-        meta_path = run_dir / run_files.META
-        if not meta_path.is_file():
-            run_files.write_json(meta_path, meta)
+        if not files.meta_path.is_file():
+            files.write_meta(make_meta(seed, run_dir.name, plan.eval_mode, command))
         else:  # a resume: on another CPU model?
-            from qdrl_torchrl.kernels import other_cpu_warning
-
-            line = other_cpu_warning(run_files.read_meta(run_dir))
+            line = kernels.other_cpu_warning(files.meta_fields())
             if line:
                 print(line, file=sys.stderr, flush=True)
         print(f"run {run_dir.name}: logs in {run_dir}", flush=True)
@@ -270,19 +248,14 @@ def run_group(plan: RunPlan, resolved: dict, members: list[int] | None = None) -
 
     Complete members are skipped; the others train side by side (``training/lockstep.py``), each
     writing its config, meta.json (naming its group), CSVs, checkpoint and summary."""
-    import contextlib
-
-    from qdrl_torchrl.training import run_files
-    from qdrl_torchrl.training.lockstep import train_group
-    from qdrl_torchrl.training.run_dir import RunLock
-    from qdrl_torchrl.training.signals import Interrupted
+    from qdrl_torchrl.training.lockstep import train_group  # TorchRL: loaded once a group trains
 
     seeds = members or list(range(plan.seed, plan.seed + plan.config.lockstep))
     members = []
     for seed in seeds:
         member = dataclasses.replace(plan, config=dataclasses.replace(plan.config, seed=seed))
         members.append(prepare_run_dir(member, {**resolved, "seed": seed}))
-    summaries = {m.seed: run_files.read_summary(m.run_dir) for m, _ in members}
+    summaries = {m.seed: RunDir(m.run_dir).complete_summary() for m, _ in members}
     todo = [(m, r) for m, r in members if summaries[m.seed] is None]
     for m, _ in members:
         if summaries[m.seed] is not None:
@@ -298,13 +271,13 @@ def run_group(plan: RunPlan, resolved: dict, members: list[int] | None = None) -
             except OSError as exc:
                 raise ConfigError(f"cannot create run_dir={m.run_dir} ({exc.strerror}); expected a writable "
                                   "out_dir") from None
-            rundir_check_no_symlinks(m.run_dir)
-            locks.enter_context(RunLock(m.run_dir))
-            if not (m.run_dir / run_files.CONFIG).is_file():
-                run_files.write_atomic(m.run_dir / run_files.CONFIG, OmegaConf.to_yaml(OmegaConf.create(saved)))
-            if not (m.run_dir / run_files.META).is_file():
-                meta = run_files.make_meta(m.seed, m.run_dir.name, m.eval_mode, command)
-                run_files.write_json(m.run_dir / run_files.META, {**meta, "lockstep": group})
+            files = RunDir(m.run_dir)
+            files.check_no_symlinks()
+            locks.enter_context(rd.RunLock(m.run_dir))
+            if not files.config_path.is_file():
+                files.write_config(OmegaConf.to_yaml(OmegaConf.create(saved)))
+            if not files.meta_path.is_file():
+                files.write_meta({**make_meta(m.seed, m.run_dir.name, m.eval_mode, command), "lockstep": group})
         print(f"lockstep group of {len(todo)} (seeds {', '.join(str(m.seed) for m, _ in todo)}): logs in "
               f"{Path(plan.config.out_dir)}", flush=True)
 
@@ -324,16 +297,14 @@ def run_group(plan: RunPlan, resolved: dict, members: list[int] | None = None) -
 
 def write_summary(plan: RunPlan, result: dict) -> dict:
     """The run's ``summary.json`` (which marks it complete) and its ``curve.png``."""
-    from qdrl_torchrl.training import run_files
-
     config, run_dir = plan.config, plan.run_dir
     summary = {
         "arch": plan.arch, "env": config.env.name, "size": plan.size,
         "layers": config.layers, "units": None if config.units is None else list(config.units),
         "seed": plan.seed, **result, "complete": True,
     }
-    run_files.write_json(run_dir / run_files.SUMMARY, summary)
-    from qdrl_torchrl.analysis.run_curve import save_run_curve
+    RunDir(run_dir).write_summary(summary)
+    from qdrl_torchrl.analysis.run_curve import save_run_curve  # matplotlib: loaded once a run is complete
 
     try:  # a picture for the person who started the run; the run itself is complete already
         save_run_curve(run_dir)
@@ -345,8 +316,6 @@ def write_summary(plan: RunPlan, result: dict) -> dict:
 
 def done_line(plan: RunPlan, summary: dict) -> str:
     """The line that ends a run: solved or not (and against which threshold), cost, where."""
-    from qdrl_torchrl.training import run_files
-
     threshold = plan.config.env.solved_threshold
     if summary["solved"]:
         solved = f"solved at iteration {summary['steps_to_solve']}"
@@ -356,7 +325,7 @@ def done_line(plan: RunPlan, summary: dict) -> str:
         solved = f"not solved (no evaluation above env.solved_threshold={threshold})"
     return (f"{plan.run_dir.name} done: {solved}; best eval reward {summary['best_eval_reward']:.2f}; "
             f"{summary['iterations']} iterations in {summary['wall_time_s']:.0f} s; summary in "
-            f"{plan.run_dir / run_files.SUMMARY}")
+            f"{RunDir(plan.run_dir).summary_path}")
 
 
 @hydra.main(version_base="1.3", config_path=str(CONF_DIR), config_name="config")
@@ -372,8 +341,6 @@ def main() -> None:
     try:
         _main()
     except BrokenPipeError:  # stdout closed by the reader (``train --help | head``): not an error
-        import os
-
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         sys.exit(0)
 
@@ -384,8 +351,7 @@ def _main() -> None:
     except ConfigError as exc:
         fail(str(exc))
     if single is None:
-        from qdrl_torchrl import kernels
-        from qdrl_torchrl.slurm import register
+        from qdrl_torchrl.slurm import register  # submitit: loaded for a multirun only
 
         if "kernels=portable" in command_line_overrides(sys.argv[1:]):  # a sweep's jobs inherit them
             kernels.ensure("portable", sys.argv[1:])
@@ -393,8 +359,6 @@ def _main() -> None:
         register()  # hydra/launcher=slurm: our submitit launcher (qdrl_torchrl/slurm.py)
         hydra_main()  # multirun, --help, --cfg ...: Hydra's own launcher and modes
         return
-    from qdrl_torchrl import kernels
-
     kernels.ensure(single.get("kernels", "native"), sys.argv[1:])  # before the run's torch work
     warn_other_cpu(sys.argv[1:])
     quiet_torchrl()
@@ -407,15 +371,12 @@ def _main() -> None:
 def warn_other_cpu(argv: list[str]) -> None:
     """A rerun from a saved run's config (``--config-path RUN_DIR``) made with native kernels on
     another CPU model: one warning line (``kernels.other_cpu_warning``)."""
-    from qdrl_torchrl.kernels import other_cpu_warning
-    from qdrl_torchrl.rundir import META, RunFileError, read_meta
-
     for path in flag_values(argv, "--config-path", "-cp")[-1:]:
         try:
-            meta = read_meta(Path(path)) if (Path(path) / META).is_file() else {}
+            meta = RunDir(path).meta_fields()
         except RunFileError:
             meta = {}
-        line = other_cpu_warning(meta)
+        line = kernels.other_cpu_warning(meta)
         if line:
             print(line, file=sys.stderr, flush=True)
 

@@ -20,14 +20,21 @@ the module).
 from __future__ import annotations
 
 import contextlib
+import sys
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import torch
+from omegaconf import OmegaConf
 
-from qdrl_torchrl.config import ConfigError, to_config
-from qdrl_torchrl.rundir import RunDir, read_config
+from qdrl_torchrl.config import ConfigError, code_named, to_config
+from qdrl_torchrl.plan import make_plan
+from qdrl_torchrl.quiet import quiet_torchrl
+from qdrl_torchrl.rundir import RunDir
+from qdrl_torchrl.training.checkpoint import load_checked, trained_on_of
+from qdrl_torchrl.training.environments import make_env, world_options
+from qdrl_torchrl.training.loop import build_agent
 
 __all__ = ["TrainedRun", "load_run", "load_agent"]
 
@@ -141,12 +148,6 @@ def as_data(raw, path: Path):
     """A run's config with nothing in it that would import a module: no extra loggers (loading
     logs nothing); a gymnasium id ``module:Env-v0`` only when ``module`` is imported already
     (by you: ``import my_pkg`` before ``load_run``), else one ``ConfigError`` line."""
-    import sys
-
-    from omegaconf import OmegaConf
-
-    from qdrl_torchrl.config import code_named
-
     raw = raw.copy()
     if OmegaConf.select(raw, "logger.extra", default=None) is not None:
         raw.logger.extra = []
@@ -163,17 +164,11 @@ def load_agent(run_dir: Path):
     """``(config, plan, agent, iteration)`` of ``run_dir``, its checkpoint checked and loaded
     (``ConfigError``, one line, when something does not fit); ``iteration``: the training
     iteration the checkpoint was taken at."""
-    from qdrl_torchrl.plan import make_plan
-    from qdrl_torchrl.quiet import quiet_torchrl
-    from qdrl_torchrl.training.checkpoint import load_checked, trained_on_of
-    from qdrl_torchrl.training.environments import make_env, world_options
-    from qdrl_torchrl.training.loop import build_agent
-
     quiet_torchrl()
     rd = RunDir(run_dir)
     if not rd.checkpoint_path.is_file():
         raise ConfigError(f"{rd.checkpoint_path} does not exist; expected a run directory with a checkpoint")
-    raw = as_data(read_config(rd.config_path), rd.config_path)  # a RunFileError names the file itself
+    raw = as_data(rd.read_config(), rd.config_path)  # a RunFileError names the file itself
     try:
         config = to_config(raw)
         plan = make_plan(config)

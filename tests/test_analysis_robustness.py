@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 
 from qdrl_torchrl.analysis import load_sweep, read_scalar_csv
-from qdrl_torchrl.training.scalars import ScalarsWarning, read_scalars
+from qdrl_torchrl.rundir import ScalarsWarning, read_scalars
 
 try:
     from analysis_fixtures import write_run

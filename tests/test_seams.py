@@ -308,7 +308,7 @@ def test_a_run_whose_config_yaml_predates_the_sections_resumes(plain, tmp_path, 
     as today's with their defaults: its rerun resumes it instead of refusing a different config."""
     import shutil
 
-    from qdrl_torchrl.rundir import trained_on
+    from qdrl_torchrl.rundir import RunDir
     from qdrl_torchrl.train import run
 
     old = tmp_path / RUN
@@ -320,7 +320,7 @@ def test_a_run_whose_config_yaml_predates_the_sections_resumes(plain, tmp_path, 
     (old / "config.yaml").write_text(OmegaConf.to_yaml(saved))
     payload = torch.load(old / "checkpoint.pt", weights_only=True)  # as that older run saved it
     shape, n_actions = payload["trained_on"]["observation_shape"], payload["trained_on"]["n_actions"]
-    payload["trained_on"] = trained_on(old, shape[0], n_actions)
+    payload["trained_on"] = RunDir(old).trained_on(shape[0], n_actions)
     torch.save(payload, old / "checkpoint.pt")
     capsys.readouterr()
     summary = run(compose_cfg(*TINY, f"out_dir={tmp_path}"))

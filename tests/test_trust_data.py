@@ -32,9 +32,9 @@ def test_a_summary_that_is_not_a_finished_runs_is_not_counted_as_complete(tmp_pa
 
 
 def test_training_does_not_skip_a_run_whose_summary_is_empty(tmp_path):
-    from qdrl_torchrl.rundir import read_summary
+    from qdrl_torchrl.rundir import RunDir
 
     (tmp_path / "summary.json").write_text("{}")
-    assert read_summary(tmp_path) is None
+    assert RunDir(tmp_path).complete_summary() is None
     (tmp_path / "summary.json").write_text(json.dumps({"complete": True}))
-    assert read_summary(tmp_path) is None
+    assert RunDir(tmp_path).complete_summary() is None

@@ -200,27 +200,27 @@ def test_progress_lines_in_a_log_and_a_bar_from_the_first_random_step(tmp_path, 
 def test_disk_full_while_writing_a_run_file_leaves_the_old_file_and_no_temporary(tmp_path, monkeypatch):
     import errno
 
-    from qdrl_torchrl.training import run_files
+    from qdrl_torchrl import rundir
 
     target = tmp_path / "summary.json"
-    run_files.write_json(target, {"complete": False})
+    rundir.write_json(target, {"complete": False})
 
     def fsync(fd):
         raise OSError(errno.ENOSPC, "No space left on device")
 
     monkeypatch.setattr(os, "fsync", fsync)
-    with pytest.raises(run_files.RunFileError, match=f"^no space left on {tmp_path} while writing summary.json"):
-        run_files.write_json(target, {"complete": True})
+    with pytest.raises(rundir.RunFileError, match=f"^no space left on {tmp_path} while writing summary.json"):
+        rundir.write_json(target, {"complete": True})
     assert json.loads(target.read_text()) == {"complete": False}
     assert [p.name for p in tmp_path.iterdir()] == ["summary.json"]
 
 
 def test_meta_gets_the_parameter_count_and_a_broken_meta_is_one_line(tmp_path):
-    from qdrl_torchrl.training import run_files
+    from qdrl_torchrl import rundir
 
-    run_files.write_json(tmp_path / "meta.json", {"seed": 3})
-    run_files.add_to_meta(tmp_path, params=227)
+    rundir.write_json(tmp_path / "meta.json", {"seed": 3})
+    rundir.add_to_meta(tmp_path, params=227)
     assert json.loads((tmp_path / "meta.json").read_text()) == {"seed": 3, "params": 227}
     (tmp_path / "meta.json").write_bytes(b'{"seed": 3,')
-    with pytest.raises(run_files.RunFileError, match=r"meta.json is not valid JSON .*; expected the JSON object"):
-        run_files.add_to_meta(tmp_path, params=227)
+    with pytest.raises(rundir.RunFileError, match=r"meta.json is not valid JSON .*; expected the JSON object"):
+        rundir.add_to_meta(tmp_path, params=227)

@@ -110,7 +110,7 @@ def test_a_csv_deleted_while_the_run_writes_it_is_written_again_in_full(tmp_path
     assert csv.read_text() == "0,0.0\n10,1.0\n20,2.0\n30,3.0\n"
     assert f"warning: {csv} was deleted while the run was writing it; written again in full" in capsys.readouterr().err
     csv.write_text("0,0.0\n")  # cut
-    assert rundir.scalar_record(tmp_path)["eval/reward_mean.csv"]["lines"] == 4  # a checkpoint sees it whole
+    assert rundir.RunDir(tmp_path).scalar_record()["eval/reward_mean.csv"]["lines"] == 4  # a checkpoint sees it whole
     logger.close()
 
 

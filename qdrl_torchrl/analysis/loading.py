@@ -45,7 +45,7 @@ import pandas as pd
 from qdrl_torchrl.envs.worlds import WORLDS
 from qdrl_torchrl.models.circuits import circuit_names
 from qdrl_torchrl.resources import CONF_DIR
-from qdrl_torchrl.rundir import RUN_MARKERS, Meta, RunConfig, RunDir, RunRecord, Summary, read_scalars
+from qdrl_torchrl.rundir import Meta, RunConfig, RunDir, RunRecord, Summary, read_scalars
 
 __all__ = [
     "notebook_sweep_root",
@@ -225,7 +225,7 @@ def find_run_dirs(root: str | Path) -> list[Path]:
             names = {p.name for p in d.iterdir()}
         except OSError:
             continue
-        if any(m in names for m in RUN_MARKERS):
+        if RunDir(d).is_run():
             found.append(d)
             continue
         for name in names:

@@ -17,7 +17,6 @@ from qdrl_torchrl.rundir import RunDir
 
 from .loading import load_run_record
 
-CURVE = "curve.png"  # next to the run's files (rundir.py)
 PANELS = ("eval/reward_mean", "train/episode_reward", "train/loss", "train/epsilon")
 
 
@@ -72,7 +71,7 @@ def plot_run(run_dir: str | Path) -> Figure:
 
 def save_run_curve(run_dir: str | Path, out: str | Path | None = None) -> Path:
     """Draw :func:`plot_run` to ``out`` (default ``<run_dir>/curve.png``, 120 dpi); returns the path."""
-    out = Path(out) if out is not None else Path(run_dir) / CURVE
+    out = Path(out) if out is not None else RunDir(run_dir).curve_path
     if out.is_symlink():  # never written through: the link's target may be anywhere
         raise ValueError(f"{out} is a symbolic link; expected a file or nothing there (remove the link)")
     plot_run(run_dir).savefig(out, dpi=120)

@@ -27,7 +27,7 @@ import numpy as np
 import torch
 
 from qdrl_torchrl.config import ConfigError
-from qdrl_torchrl.rundir import RunFileError, scalar_record, trained_on, trained_on_mismatch, write_atomic
+from qdrl_torchrl.rundir import RunDir, RunFileError, trained_on_mismatch, write_atomic
 
 SECTIONS = ("loss_module", "optimizer", "buffer", "target_updater_counter", "loop", "env_snapshot", "rng")
 #: Sections of checkpoints written since they were added (older checkpoints lack them).
@@ -80,7 +80,7 @@ def set_rng_states(states: dict) -> None:
 def checkpoint_bytes(path: Path, *, loss_module, optimizer, buffer, target_updater,
                      loop_state: dict, env_snapshot: dict | None, trained_on: dict | None = None) -> memoryview:
     """The checkpoint of a run whose checkpoint is ``path``, serialised in memory (the scalar CSVs
-    next to ``path`` are recorded); ``trained_on``: ``rundir.trained_on`` of the run.
+    next to ``path`` are recorded); ``trained_on``: ``RunDir.trained_on`` of the run.
 
     In memory first: torch.save on a full disk fails with an opaque "unexpected pos" error, a
     plain file write with ENOSPC."""
@@ -95,7 +95,7 @@ def checkpoint_bytes(path: Path, *, loss_module, optimizer, buffer, target_updat
         "env_snapshot": to_plain(env_snapshot),
         "rng": to_plain(rng_states()),
         "trained_on": trained_on,
-        "scalars": scalar_record(path.parent),
+        "scalars": RunDir(path.parent).scalar_record(),
     }
     data = io.BytesIO()
     torch.save(payload, data)
@@ -184,8 +184,8 @@ def _few(items: list[str], n: int = 3) -> str:
 
 
 def trained_on_of(run_dir: Path, env) -> dict:
-    """``rundir.trained_on`` of the run in ``run_dir`` whose (TorchRL) training env is ``env``."""
-    return trained_on(run_dir, env.observation_spec["observation"].shape[-1], env.action_spec.space.n)
+    """``RunDir.trained_on`` of the run in ``run_dir`` whose (TorchRL) training env is ``env``."""
+    return RunDir(run_dir).trained_on(env.observation_spec["observation"].shape[-1], env.action_spec.space.n)
 
 
 def check_trained_on(saved: dict | None, expected: dict | None, path: Path) -> None:

@@ -12,11 +12,11 @@ import sys
 from pathlib import Path
 
 import torch
+from omegaconf import OmegaConf
 
-from qdrl_torchrl import rundir
-from qdrl_torchrl.config import ConfigError
+from qdrl_torchrl.config import Config, ConfigError
+from qdrl_torchrl.rundir import RunDir, RunFileError
 
-LOCK = rundir.LOCK
 FLOAT_BYTES = 4
 
 
@@ -104,10 +104,6 @@ def config_diff(old, new, volatile) -> list[str]:
     """Top-level keys in which two resolved configs differ, ``volatile`` ones left out. A key one
     of them lacks (a ``config.yaml`` saved before the schema had ``lockstep``, ``logger`` or
     ``buffer``) counts as the schema's default, so such a run still resumes."""
-    from omegaconf import OmegaConf
-
-    from qdrl_torchrl.config import Config
-
     defaults = OmegaConf.to_container(OmegaConf.structured(Config))  # MISSING: "???", never equal
 
     def value(cfg, key):
@@ -127,12 +123,12 @@ def same_config_runs(out_dir: Path, prefix: str, resolved, volatile) -> list[Pat
         return []
     found = []
     for run_dir in sorted(out_dir.glob(f"{prefix}*")):
-        saved = run_dir / rundir.CONFIG
-        if not saved.is_file():
+        rd = RunDir(run_dir)
+        if not rd.config_path.is_file():
             continue
         try:
-            config = rundir.read_config(saved)
-        except rundir.RunFileError as exc:
+            config = rd.read_config()
+        except RunFileError as exc:
             print(f"warning: skipped {run_dir} when looking for runs of this config: {exc}", file=sys.stderr,
                   flush=True)
             continue
@@ -149,7 +145,7 @@ class RunLock:
     """
 
     def __init__(self, run_dir: Path):
-        self.path = Path(run_dir) / LOCK
+        self.path = RunDir(run_dir).lock_path
         self.fd: int | None = None
 
     def __enter__(self) -> RunLock:
