@@ -15,17 +15,37 @@ from __future__ import annotations
 
 import difflib
 import functools
+import math
+import re
 import typing
 from dataclasses import dataclass, field, fields, is_dataclass
 from pathlib import Path
 from typing import Any, Dict, List, Optional
 
+import gymnasium as gym
+import numpy as np
 from hydra.core.config_store import ConfigStore
 from omegaconf import MISSING, DictConfig, OmegaConf
 
-from qdrl_torchrl.models.circuits import CircuitFields
+# The modules whose rules and registries the config applies (their values are checked where they
+# are defined, never copied here). None of them imports this module: the config is above them.
+from qdrl_torchrl.fidelity import OPTIONS
+from qdrl_torchrl.kernels import check_kernels
+from qdrl_torchrl.models.circuits import CircuitFields, check_layers, check_readout, preset_fields, read_circuit_file
+from qdrl_torchrl.models.factory import arch_names, check_execution
+from qdrl_torchrl.models.mlp import check_units
+from qdrl_torchrl.models.pqc import BACKENDS
 from qdrl_torchrl.resources import CONF_DIR
 from qdrl_torchrl.schema_help import keys_help
+from qdrl_torchrl.training.components import (
+    BUFFER_KINDS,
+    LOSS_FUNCTIONS,
+    check_buffer,
+    check_logger,
+    check_target_update_every,
+)
+from qdrl_torchrl.training.environments import ENV_KINDS
+from qdrl_torchrl.training.threads import check_torch_threads
 
 MAX_LAYERS = 200
 
@@ -337,13 +357,7 @@ def check_overrides(overrides: list[str], conf_dir: Path | list[Path] = CONF_DIR
 
 @functools.cache
 def registries() -> dict[str, tuple[str, ...]]:
-    """Allowed values, from the modules that define them (imported on first use: torch)."""
-    from qdrl_torchrl.models.factory import arch_names
-    from qdrl_torchrl.models.pqc import BACKENDS
-    from qdrl_torchrl.training.components import BUFFER_KINDS, LOSS_FUNCTIONS
-    from qdrl_torchrl.fidelity import OPTIONS
-    from qdrl_torchrl.training.environments import ENV_KINDS
-
+    """Allowed values, from the modules that define them."""
     return {"arch.name": arch_names(), "arch.backend": tuple(BACKENDS),
             "algo.loss": tuple(LOSS_FUNCTIONS), "env.kind": tuple(ENV_KINDS), "buffer.kind": BUFFER_KINDS,
             **OPTIONS}
@@ -359,8 +373,6 @@ def _positive(key: str, value) -> None:
 
 
 def _number(value) -> bool:
-    import math
-
     return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
 
 
@@ -408,8 +420,6 @@ def to_config(cfg: DictConfig) -> Config:
 def migrate_old_layout(config: Config) -> Config:
     """``arch.name=<circuit>`` with ``circuit: null`` (the old layout of ``arch=pqc1``/``pqc3``):
     fill in that circuit's fields from its file, in place; any other config is left as it is."""
-    from qdrl_torchrl.models.circuits import preset_fields
-
     presets = preset_fields()
     if config.circuit is None and config.arch.name in presets:
         config.circuit = CircuitFields(**presets[config.arch.name])
@@ -428,8 +438,6 @@ SAFE_NAME = r"[A-Za-z0-9._-]+"
 def check_env_name(name) -> None:
     """``env.name`` names run directories (``<out_dir>/<env>-<arch>-<size>-seed<seed>``): letters,
     digits, ``.``, ``_`` and ``-`` only and no ``..``, so every run path stays inside ``out_dir``."""
-    import re
-
     if not isinstance(name, str) or not re.fullmatch(SAFE_NAME, name) or ".." in name:
         raise ConfigError(f"env.name={name!r} is not allowed; expected letters, digits, '.', '_' and '-' "
                           "(no '/', no '..', no brackets: it names the run directory), e.g. env.name=my_env")
@@ -471,8 +479,6 @@ def _check_algo(a: AlgoConfig) -> None:
     if not _number(eps.factor) or not 0 < eps.factor <= 1:
         raise ConfigError(f"algo.eps.factor={eps.factor} is not allowed; expected a number in (0, 1]")
     _positive("algo.eps.every", eps.every)
-    from qdrl_torchrl.training.components import check_target_update_every
-
     for key in ("buffer_size", "batch_size"):
         _positive(f"algo.{key}", getattr(a, key))
     _owned("algo.target_update_every", a.target_update_every, check_target_update_every)
@@ -485,18 +491,7 @@ def _check_model(c: Config) -> None:
     """The Q-network's choice and size: the rules of their builders (``models.mlp.check_units``,
     ``models.circuits.check_layers``), plus which sections go together. The circuit itself is
     built once, by the run plan (``plan.make_plan``), which needs the world's sizes."""
-    from qdrl_torchrl.models.circuits import READOUT_PRESETS, check_layers
-    from qdrl_torchrl.models.mlp import check_units
-
-    readout = c.arch.readout
-    if isinstance(readout, str):
-        if readout not in READOUT_PRESETS:
-            raise ConfigError(f"arch.readout={readout!r} is not allowed; expected one of {', '.join(READOUT_PRESETS)} "
-                              "or per action a list of qubits, e.g. arch.readout=[[0,1],[2],[1,2]]")
-    elif not (isinstance(readout, list) and readout and all(
-            isinstance(r, list) and r and all(_is_int(q) and q >= 0 for q in r) for r in readout)):
-        raise ConfigError(f"arch.readout={readout} is not allowed; expected single, pairs or per action a "
-                          "non-empty list of qubit numbers, e.g. arch.readout=[[0,1],[2],[1,2]]")
+    _in_section("arch", check_readout, c.arch.readout)
     arch = c.arch.name
     if arch == "nn":
         if c.layers is not None:
@@ -518,26 +513,24 @@ def _check_model(c: Config) -> None:
                           f"circuit={arch}; expected arch=pqc circuit={c.circuit.name}")
 
 
-def _check_circuit_execution(c: Config) -> None:
-    """``arch.shots``, ``arch.gradient``, ``arch.noise``: how the circuit is executed (PQCs only)."""
-    from qdrl_torchrl.models.shots import GRADIENTS, SHOTS_MAX
+def _in_section(section: str, rule, *args):
+    """Apply a builder's rule whose ``ValueError`` names its argument (``"shots: expected ...;
+    got ..."``) and give its refusal as the config's one line, naming the key (``"arch.shots:
+    expected ...; got ..."``): the rule is written once, in the builder."""
+    try:
+        return rule(*args)
+    except ValueError as exc:
+        raise ConfigError(f"{section}.{exc}") from None
 
+
+def _check_circuit_execution(c: Config) -> None:
+    """``arch.shots``, ``arch.gradient``, ``arch.noise``, ``arch.backend``: how the circuit is
+    executed (PQCs only), by the model factory's rules (``models.factory.check_execution``)."""
     a = c.arch
-    if a.shots is not None and (not _is_int(a.shots) or not 1 <= a.shots <= SHOTS_MAX):
-        raise ConfigError(f"arch.shots: expected null (exact) or an integer in 1..2^53 (a readout's counts are "
-                          f"float64, exact up to 2^53 = {SHOTS_MAX}); got {a.shots!r}")
-    if a.gradient not in GRADIENTS:
-        raise ConfigError(f"arch.gradient: expected one of {', '.join(GRADIENTS)}; got {a.gradient!r}")
-    if a.noise is not None and (isinstance(a.noise, bool) or not 0 <= a.noise <= 1):
-        raise ConfigError(f"arch.noise: expected null or a depolarizing probability in [0, 1]; got {a.noise!r}")
-    noisy = bool(a.noise)
+    noisy = _in_section("arch", check_execution, a.backend, a.shots, a.gradient, a.noise)
     if a.name == "nn" and (a.shots is not None or a.gradient != "exact" or noisy):
         raise ConfigError(f"arch.shots, arch.gradient, arch.noise: expected their defaults (null, exact, null) "
                           f"for arch=nn; got {a.shots!r}, {a.gradient!r}, {a.noise!r}")
-    if noisy and a.gradient != "exact":
-        raise ConfigError(f"arch.gradient: expected exact with arch.noise; got {a.gradient!r}")
-    if (a.shots is not None or a.gradient != "exact" or noisy) and a.backend != "fast":
-        raise ConfigError(f"arch.backend: expected fast with shots, parameter_shift or noise; got {a.backend!r}")
     if (a.shots is not None or a.gradient != "exact") and c.lockstep != 1:
         # a lockstep group stacks circuits of exact values (noisy or not): a member's shots would
         # have to come from its own generator in its single run's order
@@ -547,8 +540,6 @@ def _check_circuit_execution(c: Config) -> None:
 
 def check(c: Config) -> None:
     """Allowed values and the rules between sections (``ConfigError`` on the first violation)."""
-    from qdrl_torchrl.training.threads import check_torch_threads
-
     for key, allowed in registries().items():
         section, name = key.split(".")
         value = getattr(getattr(c, section), name)
@@ -563,8 +554,6 @@ def check(c: Config) -> None:
     if c.seed is not None and (not _is_int(c.seed) or not 0 <= c.seed < 2**31):
         raise ConfigError(f"seed={c.seed} is not allowed; expected null or an integer in 0..{2**31 - 1}")
     _check_lockstep(c.lockstep, c.seed, c.run_dir)
-    from qdrl_torchrl.kernels import check_kernels
-
     try:
         check_kernels(c.kernels)
     except ValueError as exc:
@@ -591,8 +580,6 @@ def check(c: Config) -> None:
 
 def _check_fidelity(c: Config) -> None:
     """The released world's options are the Turtlebot worlds' (``qdrl_torchrl.fidelity``)."""
-    from qdrl_torchrl.fidelity import OPTIONS
-
     if c.env.kind != "turtlebot":
         for key in ("env.robot", "env.cylinders", "env.reset", "env.physics"):
             value = getattr(c.env, key.split(".")[1])
@@ -604,8 +591,6 @@ def _check_fidelity(c: Config) -> None:
 def _check_seams(c: Config) -> None:
     """``logger.extra`` and ``buffer``: their builders' rules (``training.components.check_logger``,
     ``check_buffer``), and the lockstep group's uniform replay."""
-    from qdrl_torchrl.training.components import check_buffer, check_logger
-
     for entry in c.logger.extra:
         try:
             check_logger(entry)
@@ -652,9 +637,6 @@ def _check_lockstep(lockstep, seed, run_dir) -> None:
 def check_gym_env(gym_id: str) -> None:
     """Your own env (``env=gym``): it makes, acts in ``Discrete(n)`` and observes a flat float32
     ``Box``, the two spaces the Q-network is shaped from."""
-    import gymnasium as gym
-    import numpy as np
-
     try:
         env = gym.make(gym_id)
     except Exception as exc:
@@ -681,8 +663,6 @@ CODE_KEYS = ("logger.extra", "env.gym_id", "hydra.callbacks")
 
 def code_named(cfg, hydra_cfg=None) -> list[tuple[str, str]]:
     """``(key, value)`` of each value in ``cfg`` (and Hydra's config) that names a module."""
-    from omegaconf import OmegaConf
-
     found = [("logger.extra", e) for e in (OmegaConf.select(cfg, "logger.extra", default=None,
                                                             throw_on_missing=False) or [])
              if isinstance(e, str) and ":" in e]
@@ -721,8 +701,6 @@ def check_words(argv: list[str]) -> None:
 
 def circuit_file_error(overrides: list[str], dirs: list[Path]) -> str | None:
     """When composing failed on a circuit file: its own error, naming the file, line and key."""
-    from qdrl_torchrl.models.circuits import read_circuit_file
-
     names = [o.split("=", 1)[1] for o in overrides if o.lstrip("+").startswith("circuit=")]
     for name in names:
         for d in dirs:

@@ -19,6 +19,9 @@ from tensordict import TensorDict
 from qdrl_torchrl.cli import Parser, positive_int
 from qdrl_torchrl.config import ConfigError
 from qdrl_torchrl.rundir import RunDir
+from qdrl_torchrl.trained import load_agent
+from qdrl_torchrl.training.environments import make_eval_env, make_gym_env, world_options
+from qdrl_torchrl.training.evaluation import eval_env_count, evaluate
 
 OUT_SUFFIXES = (".png", ".gif")
 
@@ -83,10 +86,6 @@ def greedy_episode(actor, env, seed: int, max_steps: int, frames: bool = False):
 
 def main(argv: list[str] | None = None) -> dict:
     args = parse_args(argv)
-    from qdrl_torchrl.trained import load_agent
-    from qdrl_torchrl.training.environments import make_eval_env, make_gym_env, world_options
-    from qdrl_torchrl.training.evaluation import eval_env_count, evaluate
-
     run_dir = args.run_dir
     try:  # config.yaml read and checked, the checkpoint checked against it (keys, shapes, world, specs)
         cfg, plan, agent, iteration = load_agent(run_dir)
@@ -109,7 +108,7 @@ def main(argv: list[str] | None = None) -> dict:
     print(f"{run_dir.name}: checkpoint of iteration {iteration}: greedy reward {result.reward_mean:.3f} +- {result.reward_std:.3f} over {episodes} "
           f"episodes ({mode}); goal reached in {result.goals:.0f}; mean length {result.length_mean:.1f}")
     if args.out is not None:
-        from qdrl_torchrl.envs.render import draw, write_animation
+        from qdrl_torchrl.envs.render import draw, write_animation  # matplotlib, imageio: for --out only
 
         animate = args.out.suffix.lower() == ".gif"
         gym_env = make_gym_env(world.kind, world.gym_id, max_episode_steps=world.max_episode_steps,

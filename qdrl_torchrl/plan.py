@@ -27,7 +27,17 @@ import dataclasses
 from dataclasses import dataclass
 from pathlib import Path
 
+import gymnasium as gym
+
 from qdrl_torchrl.config import Config, ConfigError, EnvConfig
+from qdrl_torchrl.envs import get_world, register_envs
+from qdrl_torchrl.fidelity import tokens as fidelity_tokens
+from qdrl_torchrl.models import make_circuit, model_label
+from qdrl_torchrl.models.factory import execution_variant
+from qdrl_torchrl.models.noise import check_noise_qubits
+from qdrl_torchrl.training.environments import make_gym_env, world_options
+from qdrl_torchrl.training.evaluation import eval_mode
+from qdrl_torchrl.training.threads import available_cores, resolve_torch_threads
 
 __all__ = ["RunPlan", "make_plan", "probe_env", "world_is_static"]
 
@@ -76,18 +86,12 @@ def world_is_static(env: EnvConfig) -> bool:
     """Whether a Turtlebot world is deterministic (one goal, nothing moving), from its ``World``."""
     if env.kind != "turtlebot":
         return False
-    import gymnasium as gym
-
-    from qdrl_torchrl.envs import get_world, register_envs
-
     register_envs()
     return get_world(gym.spec(env.gym_id).kwargs["world"]).deterministic
 
 
 def probe_env(env: EnvConfig) -> tuple[int, int]:
     """``(n_features, n_actions)`` of the world, from one env's spaces (the network's shape)."""
-    from qdrl_torchrl.training.environments import make_gym_env, world_options
-
     gym_env = make_gym_env(env.kind, env.gym_id, max_episode_steps=env.max_episode_steps,
                            **world_options(env))
     try:
@@ -102,12 +106,6 @@ def make_plan(config: Config, *, parallel_jobs: int = 1, cores: int | None = Non
     ``parallel_jobs``: runs sharing this machine's cores (a local sweep's ``n_jobs``), for
     ``torch_threads=auto``.
     """
-    from qdrl_torchrl.models import make_circuit, model_label
-    from qdrl_torchrl.fidelity import tokens as fidelity_tokens
-    from qdrl_torchrl.models.factory import execution_variant
-    from qdrl_torchrl.training.evaluation import eval_mode
-    from qdrl_torchrl.training.threads import available_cores, resolve_torch_threads
-
     n_features, n_actions = probe_env(config.env)
     spec = None
     if config.arch.name != "nn":
@@ -116,12 +114,13 @@ def make_plan(config: Config, *, parallel_jobs: int = 1, cores: int | None = Non
             spec = make_circuit(circuit, n_features, n_actions, layers=config.layers, readout=config.arch.readout)
         except ValueError as exc:
             raise ConfigError(f"arch={config.arch.name} on env={config.env.name}: {exc}") from None
-        from qdrl_torchrl.models.noise import NOISE_MAX_QUBITS
-
-        if config.arch.noise and spec.n_qubits > NOISE_MAX_QUBITS:
-            raise ConfigError(f"arch.noise={config.arch.noise} needs a circuit of at most {NOISE_MAX_QUBITS} qubits (a "
-                              f"noisy state has 4^Q coordinates); arch={config.arch.name} on env={config.env.name} "
-                              f"has {spec.n_qubits}: expected arch.noise=null there")
+        if config.arch.noise:
+            try:
+                check_noise_qubits(spec.n_qubits)
+            except ValueError as exc:
+                reason = str(exc).partition(": ")[2]
+                raise ConfigError(f"arch.noise={config.arch.noise} with arch={config.arch.name} on env={config.env.name}: "
+                                  f"{reason}; expected arch.noise=null there") from None
     if spec is None:
         arch, size = model_label("nn", units=config.units)
     elif config.arch.name == "pqc":

@@ -36,6 +36,8 @@ from qdrl_torchrl.quiet import quiet_torchrl
 from qdrl_torchrl.rundir import VOLATILE_KEYS  # keys a resumed run may change (what it computes does not)
 from qdrl_torchrl.rundir import RunDir, RunFileError, command_as_typed, make_meta, run_name
 from qdrl_torchrl.training import run_dir as rd
+from qdrl_torchrl.training.lockstep import train_group
+from qdrl_torchrl.training.loop import train
 from qdrl_torchrl.training.signals import Interrupted, StopRequest, pass_on, start_resource_tracker_without
 from qdrl_torchrl.training.threads import available_cores, parallel_jobs_of
 
@@ -197,8 +199,6 @@ def run_job(plan: RunPlan, resolved: dict) -> dict | None:
 def run_plan(plan: RunPlan, resolved: dict, members: list[int] | None = None) -> dict | None:
     """Run (or resume, or skip) the run of ``plan``; ``resolved`` is its config as saved;
     ``members``: of a lockstep group, only these seeds."""
-    from qdrl_torchrl.training.loop import train  # TorchRL: loaded once a run trains (not for --help)
-
     check_resources(plan)
     torch.set_num_threads(plan.torch_threads)
     if plan.config.lockstep > 1:
@@ -248,8 +248,6 @@ def run_group(plan: RunPlan, resolved: dict, members: list[int] | None = None) -
 
     Complete members are skipped; the others train side by side (``training/lockstep.py``), each
     writing its config, meta.json (naming its group), CSVs, checkpoint and summary."""
-    from qdrl_torchrl.training.lockstep import train_group  # TorchRL: loaded once a group trains
-
     seeds = members or list(range(plan.seed, plan.seed + plan.config.lockstep))
     members = []
     for seed in seeds:

@@ -122,8 +122,9 @@ def test_slurm_launcher_composes():
     (["arch=pqc1", "units=[16,16]"], "units=[16, 16] is for arch=nn"),
     (["arch=pqc1", "circuit=hea"], "circuit=hea needs arch=pqc: arch=pqc1 is short for arch=pqc circuit=pqc1"),
     (["algo.loss=mse"], "algo.loss='mse' is not allowed; expected one of huber, l2"),
-    (["arch.readout=both"], "arch.readout='both' is not allowed; expected one of single, pairs"),
-    (["arch.readout=[[0,1],[]]"], "arch.readout=[[0, 1], []] is not allowed; expected single, pairs or"),
+    (["arch.readout=both"], "arch.readout: expected single or pairs or per action a non-empty list of qubit numbers"),
+    (["arch.readout=[[0,1],[]]"], "arch.readout: expected single or pairs or per action a non-empty list of qubit "
+                                  "numbers, e.g. [[0,1],[2],[1,2]]; got [[0, 1], []]"),
     (["torch_threads=0"], "torch_threads=0 is not allowed; expected auto or a positive integer"),
     # every hyper-parameter range, before any run dir exists
     (["algo.lr.nn=-1"], "algo.lr.nn=-1.0 is not allowed; expected a finite number > 0"),
@@ -358,7 +359,7 @@ def test_a_quoted_unsafe_env_name_is_refused(name):
 
 
 def test_safe_env_names_keep_every_run_inside_out_dir(tmp_path):
-    from qdrl_torchrl.training.run_files import run_name
+    from qdrl_torchrl.rundir import run_name
 
     for name in ("3x3", "my_env.v2", "A-b", ".", "-x"):
         config = to_config(make_cfg(f"env.name={name}" if not name.startswith("-") else f"env.name='{name}'"))

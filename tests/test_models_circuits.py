@@ -291,7 +291,7 @@ def test_spec_checks(change, match):
     ({"name": "a", "encoding": "x", "features": "diagonal"}, "features: expected one of"),
     ({"name": "a", "encoding": "x", "entangler": "star"}, "entangler: expected one of"),
     ({"name": "a", "encoding": "x", "entangler_gate": "iswap"}, "entangler_gate: expected one of"),
-    ({"name": "a", "encoding": "x", "readout": "triples"}, "readout: expected one of"),
+    ({"name": "a", "encoding": "x", "readout": "triples"}, "readout: expected single or pairs or per action"),
     ({"name": "a", "encoding": "x", "readout": [[0]]}, "readout: expected 3 qubit lists"),
     ({"name": "a", "encoding": "x", "readout": "pairs"}, "n_actions: expected <= 1 for 3 qubits"),
 ])

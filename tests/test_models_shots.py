@@ -331,7 +331,7 @@ def test_config_keys_default_to_exact_and_are_checked():
     for overrides, message in (
         (("arch.shots=0",), "arch.shots: expected null"),
         (("arch.gradient=adjoint",), "arch.gradient: expected one of exact, parameter_shift"),
-        (("arch.noise=0.01", "arch.gradient=parameter_shift"), "arch.gradient: expected exact with arch.noise"),
+        (("arch.noise=0.01", "arch.gradient=parameter_shift"), "arch.gradient: expected 'exact' with noise"),
     ):
         with pytest.raises(ConfigError, match=message):
             _config("arch=pqc3", "env=3x3", *overrides)

@@ -49,10 +49,11 @@ def test_a_lockstep_group_that_does_not_fit_in_memory_is_refused_before_any_run_
 
 def test_shots_beyond_what_float64_counts_exactly_are_refused_before_any_run_dir(tmp_path, monkeypatch, capfd):
     line = _refused(tmp_path, monkeypatch, capfd, "arch=pqc1", "layers=3", "arch.shots=100000000000000000000")
-    assert "arch.shots: expected null (exact) or an integer in 1..2^53" in line
+    assert "arch.shots: expected null/None (exact) or an integer in 1..2^53" in line
     assert "got 100000000000000000000" in line
 
 
 def test_gate_noise_on_more_qubits_than_it_supports_is_refused_before_any_run_dir(tmp_path, monkeypatch, capfd):
     line = _refused(tmp_path, monkeypatch, capfd, "env=dynamic", "arch=pqc1", "layers=3", "arch.noise=0.01")
-    assert "arch.noise=0.01 needs a circuit of at most 6 qubits" in line and "expected arch.noise=null" in line
+    assert "arch.noise=0.01 with arch=pqc1 on env=dynamic: expected a circuit of at most 6 qubits" in line
+    assert "got 12 qubits; expected arch.noise=null" in line

@@ -43,7 +43,9 @@ import numpy as np
 import pandas as pd
 
 from qdrl_torchrl.envs.worlds import WORLDS
+from qdrl_torchrl.fidelity import tokens
 from qdrl_torchrl.models.circuits import circuit_names
+from qdrl_torchrl.models.factory import execution_variant
 from qdrl_torchrl.resources import CONF_DIR
 from qdrl_torchrl.rundir import Meta, RunConfig, RunDir, RunRecord, Summary, read_scalars
 
@@ -254,8 +256,6 @@ def parse_run_name(name: str) -> dict[str, Any]:
 def _execution_variant(arch_cfg: dict) -> tuple[str, ...]:
     """``models.factory.execution_variant`` of a run's ``arch`` config (numbers only; anything
     else was refused when the run started)."""
-    from qdrl_torchrl.models.factory import execution_variant
-
     number = lambda v: v if isinstance(v, (int, float)) and not isinstance(v, bool) else None  # noqa: E731
     return execution_variant(number(arch_cfg.get("shots")), arch_cfg.get("gradient") or "exact",
                              number(arch_cfg.get("noise")))
@@ -265,8 +265,6 @@ def _code_variant(config: dict) -> tuple[str, ...]:
     """A run of the released code (``reference/run_released.py``: ``released`` and its switches)
     or of this package with the released code's options (``qdrl_torchrl.fidelity.tokens``): the
     tokens that make it a configuration of its own."""
-    from qdrl_torchrl.fidelity import tokens
-
     reference = config.get("reference")
     if isinstance(reference, dict) and reference.get("code") == "released":
         switched = reference.get("switched") if isinstance(reference.get("switched"), dict) else {}

@@ -26,6 +26,9 @@ from collections.abc import Sequence
 import numpy as np
 import pandas as pd
 
+from qdrl_torchrl.envs.task import NavigationTask
+from qdrl_torchrl.envs.worlds import WORLDS
+
 from .loading import ARCH_LABELS
 from .statistics import CONFIG_KEYS, carry_forward, order_configs
 
@@ -42,9 +45,6 @@ def return_range(env: str, max_episode_steps: int = 200, progress_margin: float 
     >>> return_range("3x3")
     (-40.8, 12.43)
     """
-    from qdrl_torchrl.envs.task import NavigationTask
-    from qdrl_torchrl.envs.worlds import WORLDS
-
     if env == "frozenlake":
         return 0.0, 1.0
     if env == "cartpole":

@@ -23,6 +23,11 @@ from collections.abc import Sequence
 import numpy as np
 import pandas as pd
 
+from qdrl_torchrl.envs.robot import WHEEL_VELOCITIES
+from qdrl_torchrl.envs.worlds import WORLDS
+from qdrl_torchrl.models.circuits import circuit_names, get_circuit
+from qdrl_torchrl.models.shots import update_executions
+
 from .loading import ARCH_LABELS, ARCH_ORDER, STATIC_ENVS, env_rank
 from .paper_results import SCALING_CONFIGS
 
@@ -335,11 +340,6 @@ def _derived_per_update(arch: str, layers: float, env: str, batch_size: float) -
     """Executions of one update of a paper circuit in a pose world (3 features, 3 actions), for
     runs logged before the counters; None where that cannot be known (a user's circuit, the
     lidar world, a missing size or batch)."""
-    from qdrl_torchrl.envs.robot import WHEEL_VELOCITIES
-    from qdrl_torchrl.envs.worlds import WORLDS
-    from qdrl_torchrl.models.circuits import circuit_names, get_circuit
-    from qdrl_torchrl.models.shots import update_executions
-
     world = WORLDS.get(env)
     if arch not in circuit_names() or world is None or world.lidar or pd.isna(layers) or pd.isna(batch_size):
         return None

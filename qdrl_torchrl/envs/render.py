@@ -20,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
+from qdrl_torchrl.cli import Parser, positive_int, seed_int
 from qdrl_torchrl.envs.navigation import TurtlebotNavEnv
 from qdrl_torchrl.envs.worlds import WORLDS
 
@@ -97,8 +98,6 @@ def _actions(text: str) -> list[int]:
 
 
 def parse_args(argv: list[str] | None = None):
-    from qdrl_torchrl.cli import Parser, positive_int, seed_int
-
     parser = Parser(prog="python -m qdrl_torchrl.envs.render",
                     description="Draw a Turtlebot world from above, optionally after a list of actions.")
     parser.add_argument("--env", required=True, choices=list(WORLDS), help="the world")

@@ -41,6 +41,8 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, Optional
 
+from qdrl_torchrl.resources import CONF_DIR
+
 __all__ = [
     "CircuitSpec",
     "CircuitFields",
@@ -52,6 +54,7 @@ __all__ = [
     "READOUT_PRESETS",
     "entangler_gates",
     "feature_table",
+    "check_readout",
     "readout_qubits",
     "released_feature_table",
     "check_readout_fits",
@@ -290,25 +293,34 @@ def entangler_gates(preset: str, n_qubits: int, gate: str = "cz") -> tuple[tuple
     return tuple((gate, a, b) for a, b in pairs)
 
 
+def check_readout(readout):
+    """The one rule of a readout's form, before the world's sizes are known (``config.to_config``
+    applies it to ``arch.readout``; :func:`readout_qubits` to its argument): a preset of
+    :data:`READOUT_PRESETS`, or per action a non-empty list of qubit numbers."""
+    if isinstance(readout, str):
+        if readout in READOUT_PRESETS:
+            return readout
+    elif (isinstance(readout, (list, tuple)) and readout and all(
+            isinstance(r, (list, tuple)) and r and all(isinstance(q, int) and not isinstance(q, bool) and q >= 0
+                                                       for q in r) for r in readout)):
+        return readout
+    raise ValueError(f"readout: expected {' or '.join(READOUT_PRESETS)} or per action a non-empty list of qubit "
+                     f"numbers, e.g. [[0,1],[2],[1,2]]; got {readout!r}")
+
+
 def readout_qubits(preset, n_actions: int) -> tuple[tuple[int, ...], ...]:
     """``single``: ``<Z_j>`` per action; ``pairs`` (the CartPole baseline): ``<Z_2j Z_2j+1>``;
     or a list of qubit lists, one per action (``[[0, 1], [2], [1, 2]]``: ``<Z_0 Z_1>``, ``<Z_2>``,
     ``<Z_1 Z_2>``), returned as tuples (the spec checks the qubits)."""
+    check_readout(preset)
     if not isinstance(preset, str):
-        try:
-            lists = [list(r) for r in preset]
-        except TypeError:
-            lists = None
-        if lists is None:
-            raise ValueError(f"readout: expected one of {READOUT_PRESETS} or a list of qubit lists; got {preset!r}")
+        lists = [list(r) for r in preset]
         if len(lists) != n_actions:
             raise ValueError(f"readout: expected {n_actions} qubit lists (one per action); got {len(lists)}")
         return tuple(tuple(r) for r in lists)
     if preset == "single":
         return tuple((j,) for j in range(n_actions))
-    if preset == "pairs":
-        return tuple((2 * j, 2 * j + 1) for j in range(n_actions))
-    raise ValueError(f"readout: expected one of {READOUT_PRESETS} or a list of qubit lists; got {preset!r}")
+    return tuple((2 * j, 2 * j + 1) for j in range(n_actions))  # pairs
 
 
 def check_readout_fits(readout, n_qubits: int, preset: str | None = None) -> None:
@@ -540,8 +552,6 @@ def _preset_order(name: str) -> tuple:
 
 def preset_fields() -> dict[str, dict]:
     """The presets' plain fields by name, read from the package's ``conf/circuit/*.yaml``."""
-    from qdrl_torchrl.resources import CONF_DIR
-
     files = sorted((CONF_DIR / "circuit").glob("*.yaml"), key=lambda p: _preset_order(p.stem))
     presets = {}
     for path in files:

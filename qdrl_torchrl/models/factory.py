@@ -15,11 +15,14 @@ from qdrl_torchrl.models.circuits import (
     get_circuit,
     readout_qubits,
 )
-from qdrl_torchrl.models.mlp import INITS, MLP
+from qdrl_torchrl.models.mlp import MLP, check_init
+from qdrl_torchrl.models.noise import NoisyPQC, check_noise
 from qdrl_torchrl.models.pqc import BACKENDS, ReuploadingPQC
+from qdrl_torchrl.models.shots import ShotPQC, attach_counter, check_gradient, check_shots
 from qdrl_torchrl.models.value_module import QuantumValueModule
 
-__all__ = ["ARCHS", "arch_names", "make_qnet", "make_circuit", "model_label", "parameter_groups", "count_parameters"]
+__all__ = ["ARCHS", "arch_names", "check_execution", "make_qnet", "make_circuit", "model_label",
+           "parameter_groups", "count_parameters"]
 
 ARCHS = ("nn", "pqc")  # and every registered circuit name, as "pqc" with that circuit
 PQC_PARAMETER_NAMES = ("theta", "input_scale", "output_scale")
@@ -164,8 +167,7 @@ def make_qnet(
     """
     if arch not in arch_names():
         raise ValueError(f"arch: expected one of {arch_names()}; got {arch!r}")
-    if init not in INITS:
-        raise ValueError(f"init: expected one of {', '.join(INITS)}; got {init!r}")
+    check_init(init)
     if backend not in BACKENDS:
         raise ValueError(f"backend: expected one of {BACKENDS}; got {backend!r}")
     if arch == "nn":
@@ -175,7 +177,7 @@ def make_qnet(
             raise ValueError(f"n_qubits: expected None for arch 'nn'; got {n_qubits!r}")
         if circuit is not None:
             raise ValueError(f"circuit: expected None for arch 'nn'; got {circuit!r}")
-        net = MLP(n_features, n_actions, units, init=init)  # MLP owns the units and init rules
+        net = MLP(n_features, n_actions, units, init=init)  # MLP owns the units rule
     else:
         if units is not None:
             raise ValueError(f"units: expected None for arch {arch!r} (it takes layers); got {units!r}")
@@ -191,20 +193,28 @@ def make_qnet(
     return module, count_parameters(module)
 
 
-def _make_pqc(spec: CircuitSpec, *, backend: str, shots, gradient: str, noise) -> ReuploadingPQC:
-    """``ReuploadingPQC`` (exact, noise-free: today's module), else the shot or noise module; every
-    one counts its circuit executions (:func:`~qdrl_torchrl.models.shots.execution_counts`)."""
-    from qdrl_torchrl.models.noise import NoisyPQC, check_noise
-    from qdrl_torchrl.models.shots import ShotPQC, attach_counter, check_gradient, check_shots
-
+def check_execution(backend: str = "fast", shots: int | None = None, gradient: str = "exact",
+                    noise: float | None = None) -> bool:
+    """The one check of how a PQC's circuits are executed: :func:`make_qnet`'s ``backend``,
+    ``shots``, ``gradient`` and ``noise`` (``config.to_config`` applies it to ``arch.*``, naming
+    the key). Each value's own rule (``models.shots.check_shots``, ``check_gradient``,
+    ``models.noise.check_noise``), then the rules between them; returns whether the circuit is
+    noisy. ``ValueError``: ``"<argument>: expected ...; got ..."``.
+    """
     check_shots(shots)
     check_gradient(gradient)
     noisy = noise is not None and check_noise(noise) > 0
     if (shots is not None or gradient != "exact" or noisy) and backend != "fast":
         raise ValueError(f"backend: expected 'fast' with shots, parameter_shift or noise; got {backend!r}")
-    if noisy:
-        if gradient != "exact":
-            raise ValueError(f"gradient: expected 'exact' with noise; got {gradient!r}")
+    if noisy and gradient != "exact":
+        raise ValueError(f"gradient: expected 'exact' with noise; got {gradient!r}")
+    return noisy
+
+
+def _make_pqc(spec: CircuitSpec, *, backend: str, shots, gradient: str, noise) -> ReuploadingPQC:
+    """``ReuploadingPQC`` (exact, noise-free: today's module), else the shot or noise module; every
+    one counts its circuit executions (:func:`~qdrl_torchrl.models.shots.execution_counts`)."""
+    if check_execution(backend, shots, gradient, noise):
         net = NoisyPQC(spec, noise=noise, shots=shots)
     elif shots is not None or gradient != "exact":
         net = ShotPQC(spec, shots=shots, gradient=gradient)

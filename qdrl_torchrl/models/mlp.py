@@ -8,7 +8,7 @@ import torch
 from torch import nn
 from torchrl.modules import MLP as TorchRLMLP
 
-__all__ = ["INITS", "MLP"]
+__all__ = ["INITS", "MLP", "check_init", "check_units"]
 
 #: ``init``: how the weights start. ``torch``: PyTorch's ``nn.Linear`` default, weights and biases
 #: U(-1/sqrt(fan_in), 1/sqrt(fan_in)); ``keras``: Keras ``Dense``'s default (the released code's),
@@ -44,8 +44,7 @@ class MLP(TorchRLMLP):
             if isinstance(v, bool) or not isinstance(v, int) or v < 1:
                 raise ValueError(f"{name}: expected an int >= 1; got {v!r}")
         units = check_units(units)
-        if init not in INITS:
-            raise ValueError(f"init: expected one of {', '.join(INITS)}; got {init!r}")
+        check_init(init)
         u1, u2 = units
         super().__init__(in_features=n_features, out_features=n_actions, num_cells=[u1, u2],
                          activation_class=nn.ReLU)
@@ -78,6 +77,13 @@ class MLP(TorchRLMLP):
                 f"observation: expected shape [..., {self.n_features}]; got {tuple(obs.shape)}"
             )
         return super().forward(obs.to(self[0].weight.dtype))
+
+
+def check_init(init) -> str:
+    """``init`` is one of :data:`INITS` (the one rule: ``MLP`` and ``make_qnet`` apply it)."""
+    if init not in INITS:
+        raise ValueError(f"init: expected one of {', '.join(INITS)}; got {init!r}")
+    return init
 
 
 def check_units(units) -> tuple[int, int]:

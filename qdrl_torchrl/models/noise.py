@@ -61,7 +61,7 @@ from qdrl_torchrl.models.shots import ReadoutSampler, check_shots, encoding_angl
 from qdrl_torchrl.models.stacked import StackedReuploadingPQC
 from qdrl_torchrl.models.statevector import block_quaternions_per_qubit, layer_angles, layer_axes, layer_groups
 
-__all__ = ["NOISE_MAX_QUBITS", "NoisyPQC", "PauliPlan", "StackedNoisyPQC", "check_noise", "noisy_pauli_vector",
+__all__ = ["NOISE_MAX_QUBITS", "NoisyPQC", "PauliPlan", "StackedNoisyPQC", "check_noise", "check_noise_qubits", "noisy_pauli_vector",
            "quat_to_so3"]
 
 NOISE_MAX_QUBITS = 6
@@ -71,8 +71,17 @@ MATRIX_MAX_QUBITS = 4  # up to here a layer's fixed map is one (4^Q x 4^Q) produ
 def check_noise(p) -> float:
     """A depolarizing probability in ``[0, 1]``."""
     if isinstance(p, bool) or not isinstance(p, (int, float)) or not 0 <= p <= 1:
-        raise ValueError(f"noise: expected a depolarizing probability in [0, 1]; got {p!r}")
+        raise ValueError(f"noise: expected null/None (noise-free) or a depolarizing probability in [0, 1]; got {p!r}")
     return float(p)
+
+
+def check_noise_qubits(n_qubits: int) -> int:
+    """The one rule of a noisy circuit's size: at most :data:`NOISE_MAX_QUBITS` qubits (``plan``
+    applies it to a config, before any run dir; ``NoisyPQC`` and ``StackedNoisyPQC`` to a spec)."""
+    if n_qubits > NOISE_MAX_QUBITS:
+        raise ValueError(f"noise: expected a circuit of at most {NOISE_MAX_QUBITS} qubits (a noisy state has 4^Q "
+                         f"coordinates); got {n_qubits} qubits")
+    return n_qubits
 
 
 # the Pauli matrices I, X, Y, Z (index 0-3 of a Pauli string's letter)
@@ -231,9 +240,7 @@ class NoisyPQC(ReuploadingPQC):
 
     def __init__(self, spec: CircuitSpec, *, noise: float, shots: int | None = None,
                  generator: torch.Generator | None = None):
-        if spec.n_qubits > NOISE_MAX_QUBITS:
-            raise ValueError(f"noise: expected a circuit of at most {NOISE_MAX_QUBITS} qubits (the "
-                             f"state has 4^Q coordinates); got {spec.n_qubits}")
+        check_noise_qubits(spec.n_qubits)
         super().__init__(spec)
         self.noise, self.shots, self.generator = check_noise(noise), check_shots(shots), generator
         self.gradient = "exact"
@@ -294,9 +301,7 @@ class StackedNoisyPQC(StackedReuploadingPQC):
     """
 
     def __init__(self, spec: CircuitSpec, n_members: int, *, noise: float):
-        if spec.n_qubits > NOISE_MAX_QUBITS:
-            raise ValueError(f"noise: expected a circuit of at most {NOISE_MAX_QUBITS} qubits (the "
-                             f"state has 4^Q coordinates); got {spec.n_qubits}")
+        check_noise_qubits(spec.n_qubits)
         super().__init__(spec, n_members)
         self.noise, self.shots, self.generator, self.gradient = check_noise(noise), None, None, "exact"
         self.sampler = ReadoutSampler(spec)

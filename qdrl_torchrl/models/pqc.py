@@ -17,6 +17,7 @@ from qdrl_torchrl.models.circuits import (
     get_circuit,
     readout_qubits,
 )
+from qdrl_torchrl.models.pennylane_backend import pennylane_expectations, require_pennylane  # PennyLane itself: on use
 from qdrl_torchrl.models.simulator.common import entangler_permutation, readout_matrix
 
 __all__ = ["ReuploadingPQC", "BACKENDS", "METHODS", "is_transformed", "spec_from_arguments"]
@@ -44,8 +45,6 @@ def resolve_method(spec: CircuitSpec, backend: str, method: str) -> str:
     if method == "dense" and spec.n_qubits > sim.DENSE_MAX_QUBITS:
         raise ValueError(f"method: expected 'grouped' for more than {sim.DENSE_MAX_QUBITS} qubits; got 'dense'")
     if backend == "pennylane":
-        from qdrl_torchrl.models.pennylane_backend import require_pennylane
-
         require_pennylane()
     return method
 
@@ -332,8 +331,6 @@ class ReuploadingPQC(SpecCircuit):
         if x.shape[0] == 0:
             return x.new_zeros(*lead, n_actions) * self.output_scale
         if self.backend == "pennylane":
-            from qdrl_torchrl.models.pennylane_backend import pennylane_expectations
-
             ev = pennylane_expectations(self, x)
         else:
             ev = self.expectations(x)

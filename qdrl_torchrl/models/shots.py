@@ -95,14 +95,14 @@ SHOTS_MAX = 2**53
 def check_shots(shots) -> int | None:
     """``None`` (exact expectation values) or an int in ``1..SHOTS_MAX``."""
     if shots is not None and (isinstance(shots, bool) or not isinstance(shots, int) or not 1 <= shots <= SHOTS_MAX):
-        raise ValueError(f"shots: expected None (exact) or an int in 1..2^53 (float64 counts every integer up "
-                         f"to 2^53 exactly); got {shots!r}")
+        raise ValueError(f"shots: expected null/None (exact) or an integer in 1..2^53 (a readout's counts are "
+                         f"float64, exact up to 2^53 = {SHOTS_MAX}); got {shots!r}")
     return shots
 
 
 def check_gradient(gradient) -> str:
     if gradient not in GRADIENTS:
-        raise ValueError(f"gradient: expected one of {GRADIENTS}; got {gradient!r}")
+        raise ValueError(f"gradient: expected one of {', '.join(GRADIENTS)}; got {gradient!r}")
     return gradient
 
 
