@@ -47,8 +47,6 @@ from qdrl_torchrl.training.components import (
 from qdrl_torchrl.training.environments import ENV_KINDS
 from qdrl_torchrl.training.threads import check_torch_threads
 
-MAX_LAYERS = 200
-
 
 class ConfigError(ValueError):
     """Bad user input (config value or command-line override)."""

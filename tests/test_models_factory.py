@@ -88,7 +88,7 @@ def test_pqc3_feature_mapping_of_the_dynamic_world():
         (("pqc", 3, 3), dict(layers=2, circuit="pqc9"), "circuit: expected one of"),
         (("pqc", 3, 3), dict(layers=2, circuit={"name": "x", "encoding": "w"}), "encoding_axes"),
         (("pqc1", 3, 3), dict(layers=2, backend="tfq"), "backend: expected one of"),
-        (("pqc1", 3, 3), dict(layers=2, readout="triples"), "readout: expected one of"),
+        (("pqc1", 3, 3), dict(layers=2, readout="triples"), "readout: expected single or pairs or per action"),
         (("pqc1", 3, 4), dict(layers=2), "n_actions: expected <= 3"),
     ],
 )
