@@ -36,6 +36,7 @@ def main(argv: list[str] | None = None) -> int:
     pp.add_argument("--out", default=None, help="the image to write (default <run_dir>/curve.png)")
     args = parser.parse_args(argv)
 
+    # each command imports what it draws with (matplotlib) once it is known to run
     if args.command == "plot":
         from .run_curve import save_run_curve
 

@@ -30,6 +30,7 @@ from qdrl_torchrl.envs.task import NavigationTask
 from qdrl_torchrl.envs.worlds import WORLDS
 
 from .loading import ARCH_LABELS
+from .robust import bootstrap_interval
 from .statistics import CONFIG_KEYS, carry_forward, order_configs
 
 __all__ = ["return_range", "bootstrap_band", "returns_statistics", "MAX_STEP_M"]
@@ -70,8 +71,6 @@ def bootstrap_band(evals: pd.DataFrame, value: str = "reward_mean", bounds: tupl
     Columns as :func:`.statistics.curve_band`: by..., arch_label, step, n, mean, std (ddof=1), lo,
     hi (NaN where fewer than two runs reach a step). ``grid``: extra steps to pad to.
     """
-    from .robust import bootstrap_interval
-
     cols = [*by, "arch_label", "step", "n", "mean", "std", "lo", "hi"]
     if evals.empty:
         return pd.DataFrame(columns=cols)
@@ -106,8 +105,6 @@ def returns_statistics(runs: pd.DataFrame, reps: int = 2000, confidence: float =
     (``final_eval_reward``) and highest (``best_eval_reward``) evaluation, each with its bootstrap
     interval, the world's return range beside them. Columns: env, arch, arch_label, size_label,
     params, n_runs, final, final_lo, final_hi, best, best_lo, best_hi, range_lo, range_hi."""
-    from .robust import bootstrap_interval
-
     cols = ["env", "arch", "arch_label", "size_label", "params", "n_runs", "final", "final_lo", "final_hi",
             "best", "best_lo", "best_hi", "range_lo", "range_hi"]
     r = runs[(runs["status"] == "complete")].dropna(subset=["final_eval_reward", "best_eval_reward"]) \
