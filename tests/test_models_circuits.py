@@ -221,15 +221,20 @@ def test_released_table_by_hand():
 # --------------------------------------------------------------------------------------------
 
 
-def test_register_a_circuit_and_train_step():
+def test_register_a_circuit_and_train_step(monkeypatch):
+    # the registry is process-wide: a copy for this test, so no later test sees "my_ring_yz"
+    import qdrl_torchrl.models.circuits as circuits
+
+    monkeypatch.setattr(circuits, "_REGISTRY", dict(circuits._REGISTRY))
+
     def my_builder(*, n_qubits=None, n_layers, n_features, n_actions):
         return circuit_from_config(
             {"name": "my_ring_yz", "encoding": "y", "variational": "yz", "entangler": "ring",
              "entangler_gate": "cnot"},
             n_qubits=n_qubits, n_layers=n_layers, n_features=n_features, n_actions=n_actions)
 
-    if "my_ring_yz" not in circuit_names():
-        register_circuit("my_ring_yz", my_builder)
+    assert "my_ring_yz" not in circuit_names()
+    register_circuit("my_ring_yz", my_builder)
     with pytest.raises(ValueError, match="expected a new circuit name"):
         register_circuit("my_ring_yz", my_builder)
     net = ReuploadingPQC(3, 4, "my_ring_yz", 3, 3)
