@@ -10,6 +10,7 @@ batch job's log) one plain line every 30 s of wall-clock (:class:`ProgressLines`
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import datetime
 import random
@@ -179,160 +180,264 @@ def seed_everything(seed: int) -> None:
 
 def train(plan: RunPlan, command: str | None = None) -> dict:
     """Train the run of ``plan`` (its seed and run dir fixed), resuming from its checkpoint if
-    there is one; a resume is recorded in ``meta.json`` with ``command`` (default: as typed)."""
-    cfg, run_dir = plan.config, Path(plan.run_dir)
-    world, algo, eps = cfg.env, cfg.algo, cfg.algo.eps
-    max_steps = world.max_episode_steps
-    seed_everything(cfg.seed)
+    there is one; a resume is recorded in ``meta.json`` with ``command`` (default: as typed).
+    The loop of :func:`train_runs` for a group of one."""
+    return train_runs([plan], command)[0]
 
-    env = make_env(world.kind, world.gym_id, max_episode_steps=max_steps,
-                   **world_options(world), device=cfg.device)
-    mode = plan.eval_mode
-    eval_env = make_eval_env(world.kind, world.gym_id,
-                             n_envs=eval_env_count(mode, cfg.eval.episodes),
-                             max_episode_steps=max_steps, **world_options(world),
-                             device=cfg.device)
-    agent = build_agent(plan, env)
-    add_to_meta(run_dir, params=agent.n_params)
-    actor, egreedy = agent.actor, agent.egreedy
-    buffer = make_replay_buffer(algo.buffer_size, algo.batch_size, kind=cfg.buffer.kind, alpha=cfg.buffer.alpha,
-                                beta=cfg.buffer.beta)
 
-    state = LoopState()
-    checkpoint_path = run_dir / CHECKPOINT
-    payload = (ckpt.load_checked(checkpoint_path, agent.loss_module, trained_on=ckpt.trained_on_of(run_dir, env))
-               if checkpoint_path.is_file() else None)
-    if payload is None:
-        env.set_seed(cfg.seed)
-    elif payload["env_snapshot"] is not None:
-        snapshot_wrapper(env).restore_next_reset(payload["env_snapshot"])
-    # a checkpoint taken mid-episode: the collector's first steps replay that episode's actions
-    replay = len(payload["env_snapshot"].get("actions", ())) if payload and payload["env_snapshot"] else 0
-    random_frames = cfg.init_random_frames if payload is None else 0
-    collector = make_collector(env, agent.policy, init_random_frames=random_frames,
-                               total_frames=random_frames + replay + cfg.max_iterations + 1)
-    if payload is not None:
-        state = LoopState(**ckpt.restore_checkpoint(payload, optimizer=agent.optimizer, buffer=buffer,
-                                                    target_updater=agent.target_updater))
-        truncate_scalars(run_dir / "scalars", state.iteration, payload["scalars"])
-        print(f"resuming from {checkpoint_path} at iteration {state.iteration}", flush=True)
-    # the CSV logger (no checkpoint: the CSVs start afresh), then logger.extra's
-    logger = make_loggers(ScalarLogger(run_dir, fresh=payload is None), cfg.logger.extra, run_dir)
-    remove_empty_dirs(run_dir)
-    frames = iter(collector)
-    if replay:  # the stopped episode up to the checkpoint's step; its transitions are in the buffer
-        for _ in range(replay):
-            next(frames)
-        ckpt.set_rng_states(payload["rng"])  # the policy drew numbers for the actions it did not take
-    if payload is not None:  # after the collector's probe and the replay, which the counts already hold
-        set_execution_counts(agent.actor, state.circuit)
-        record_resume(run_dir, state.iteration, command)  # the resume happens: its every step has worked
+def train_runs(plans: list[RunPlan], command: str | None = None, on_done=None) -> list[dict]:
+    """Train the runs ``plans`` side by side in this process, one iteration of each in turn; each
+    resumes from its checkpoint if it has one; ``on_done(plan, result)`` is called as each run
+    finishes (its summary). Returns the runs' results (:func:`summary_of`), in ``plans``' order.
+
+    Each run is its single run exactly: it draws from random streams of its own (torch's, numpy's
+    and Python's global generators, swapped in around every call of the run, :meth:`Run.streams`),
+    and it owns its env, network, optimizer, replay buffer (any ``buffer.kind``), checkpoint and
+    logs. A run that is done (solved, or at the end of its budget) leaves the group at once.
+
+    The loop, per iteration of every active run (:meth:`Run.iterate`): 1. collect one
+    epsilon-greedy step, extend the replay buffer; 2. sample, loss, optimizer step, target update;
+    3. evaluate (every ``eval.every``), log, checkpoint. A signal stops every run after its
+    iteration in progress, each with a checkpoint (:class:`Interrupted` names the first run's
+    iteration)."""
     stop = StopRequest()
-    bar = tqdm(total=cfg.init_random_frames if payload is None else cfg.max_iterations,
-               initial=0 if payload is None else state.iteration, disable=not show_progress(cfg.progress),
-               desc="random" if payload is None else "train", unit="it", dynamic_ncols=True, file=sys.stderr)
-    lines = show_progress_lines(cfg.progress)
-    progress = ProgressLines(cfg.max_iterations)
+    runs: list[Run] = []
+    results: list[dict | None] = [None] * len(plans)
+    try:
+        for plan in plans:  # each built from its seed, as its single run is
+            runs.append(Run(plan, command, alone=len(plans) == 1))
+        with stop:
+            for run in runs:
+                with run.streams():
+                    run.warm_up(stop)
+            active = list(range(len(runs)))
+            while active:
+                for k in active:
+                    with runs[k].streams():
+                        if not runs[k].done:
+                            runs[k].iterate(stop)
+                        if runs[k].done or stop.signum is not None:
+                            runs[k].save()
+                for k in [k for k in active if runs[k].done]:
+                    # done: the final checkpoint (for `qdrl_torchrl.evaluate`) is written; its
+                    # summary marks the run complete
+                    with runs[k].streams():
+                        results[k] = runs[k].finish()
+                    if on_done is not None:
+                        on_done(runs[k].plan, results[k])
+                active = [k for k in active if not runs[k].done]
+                if stop.signum is not None and active:
+                    raise Interrupted(stop.signum, runs[active[0]].state.iteration)
+    finally:
+        for run in runs:
+            run.close()
+    return results
 
-    def run_eval(iteration: int) -> None:
+
+class Run:
+    """One run: its env, agent, replay buffer, logs, checkpoint and counters (``state``), built as
+    the single run of ``plan`` builds them (resumed from its checkpoint if it has one).
+
+    ``alone``: the only run of its process (a tqdm bar or progress lines as ``progress`` says, and
+    no random streams to swap); else one run of a group, quiet."""
+
+    def __init__(self, plan: RunPlan, command: str | None = None, alone: bool = True):
+        cfg, run_dir = plan.config, Path(plan.run_dir)
+        self.plan, self.cfg, self.run_dir, self.alone = plan, cfg, run_dir, alone
+        world, algo = cfg.env, cfg.algo
+        self.max_steps = max_steps = world.max_episode_steps
+        self.closed = False
+        seed_everything(cfg.seed)
+
+        self.env = env = make_env(world.kind, world.gym_id, max_episode_steps=max_steps,
+                                  **world_options(world), device=cfg.device)
+        self.mode = mode = plan.eval_mode
+        self.eval_env = make_eval_env(world.kind, world.gym_id,
+                                      n_envs=eval_env_count(mode, cfg.eval.episodes),
+                                      max_episode_steps=max_steps, **world_options(world),
+                                      device=cfg.device)
+        self.agent = agent = build_agent(plan, env)
+        add_to_meta(run_dir, params=agent.n_params)
+        self.buffer = buffer = make_replay_buffer(algo.buffer_size, algo.batch_size, kind=cfg.buffer.kind,
+                                                  alpha=cfg.buffer.alpha, beta=cfg.buffer.beta)
+
+        self.state = LoopState()
+        self.checkpoint_path = checkpoint_path = run_dir / CHECKPOINT
+        payload = (ckpt.load_checked(checkpoint_path, agent.loss_module, trained_on=ckpt.trained_on_of(run_dir, env))
+                   if checkpoint_path.is_file() else None)
+        self.fresh = payload is None
+        if payload is None:
+            env.set_seed(cfg.seed)
+        elif payload["env_snapshot"] is not None:
+            snapshot_wrapper(env).restore_next_reset(payload["env_snapshot"])
+        # a checkpoint taken mid-episode: the collector's first steps replay that episode's actions
+        replay = len(payload["env_snapshot"].get("actions", ())) if payload and payload["env_snapshot"] else 0
+        random_frames = cfg.init_random_frames if payload is None else 0
+        self.collector = make_collector(env, agent.policy, init_random_frames=random_frames,
+                                        total_frames=random_frames + replay + cfg.max_iterations + 1)
+        if payload is not None:
+            self.state = LoopState(**ckpt.restore_checkpoint(payload, optimizer=agent.optimizer, buffer=buffer,
+                                                             target_updater=agent.target_updater))
+            truncate_scalars(run_dir / "scalars", self.state.iteration, payload["scalars"])
+            print(f"resuming from {checkpoint_path} at iteration {self.state.iteration}", flush=True)
+        # the CSV logger (no checkpoint: the CSVs start afresh), then logger.extra's
+        self.logger = make_loggers(ScalarLogger(run_dir, fresh=payload is None), cfg.logger.extra, run_dir)
+        remove_empty_dirs(run_dir)
+        self.frames = iter(self.collector)
+        if replay:  # the stopped episode up to the checkpoint's step; its transitions are in the buffer
+            for _ in range(replay):
+                next(self.frames)
+            ckpt.set_rng_states(payload["rng"])  # the policy drew numbers for the actions it did not take
+        if payload is not None:  # after the collector's probe and the replay, which the counts already hold
+            set_execution_counts(agent.actor, self.state.circuit)
+            record_resume(run_dir, self.state.iteration, command)  # the resume happens: its every step has worked
+        self.bar = tqdm(total=cfg.init_random_frames if payload is None else cfg.max_iterations,
+                        initial=0 if payload is None else self.state.iteration,
+                        disable=not (alone and show_progress(cfg.progress)),
+                        desc="random" if payload is None else "train", unit="it", dynamic_ncols=True,
+                        file=sys.stderr)
+        self.lines = alone and show_progress_lines(cfg.progress)
+        self.progress = ProgressLines(cfg.max_iterations)
+        self.clock = Clock.going_on_from(self.state)
+        self.progress.start(self.state.iteration)
+        self.window_t0 = time.perf_counter()
+        # the run's own random streams, from here on swapped in around its every call (a group)
+        self.rng = None if alone else ckpt.rng_states()
+
+    @contextlib.contextmanager
+    def streams(self):
+        """The run's random streams as the global generators while inside (none to swap for a run
+        alone in its process): in a group, each run draws the numbers of its single run."""
+        if self.rng is None:
+            yield
+            return
+        ckpt.set_rng_states(self.rng)
+        try:
+            yield
+        finally:
+            self.rng = ckpt.rng_states()
+
+    @property
+    def done(self) -> bool:
+        """Solved, or at the end of its budget."""
+        return self.state.solved or self.state.iteration >= self.cfg.max_iterations
+
+    def evaluate(self, iteration: int) -> None:
+        """Greedy evaluation at ``iteration``: the eval/* scalars, the best and last rewards, solved."""
+        cfg, state = self.cfg, self.state
         t0 = time.perf_counter()
-        result = evaluate(eval_env, actor, n_episodes=cfg.eval.episodes, max_steps=max_steps,
-                          mode=mode, seed=eval_seed(cfg.seed, iteration))
+        result = evaluate(self.eval_env, self.agent.actor, n_episodes=cfg.eval.episodes, max_steps=self.max_steps,
+                          mode=self.mode, seed=eval_seed(cfg.seed, iteration))
         state.phase_s["eval"] += time.perf_counter() - t0
         state.last_eval_reward = result.reward_mean
         if result.reward_mean > state.best_eval_reward:
             state.best_eval_reward = result.reward_mean
             state.best_eval_iteration = iteration
             state.best_eval_goals = result.goals
-        if world.solved_threshold is not None and result.reward_mean > world.solved_threshold and not state.solved:
+        threshold = cfg.env.solved_threshold
+        if threshold is not None and result.reward_mean > threshold and not state.solved:
             state.solved, state.steps_to_solve = True, iteration
         for name, value in (("reward_mean", result.reward_mean), ("reward_std", result.reward_std),
                             ("goals", result.goals), ("episode_length_mean", result.length_mean)):
-            logger.log_scalar(f"eval/{name}", value, step=iteration)
+            self.logger.log_scalar(f"eval/{name}", value, step=iteration)
 
-    clock = Clock.going_on_from(state)
-    progress.start(state.iteration)
+    def progress_line(self) -> None:
+        print(self.progress.line(self.state.iteration, f"eps {float(self.agent.egreedy.eps):.3f}, last eval "
+                                                       f"reward {self.state.last_eval_reward:.2f}"),
+              file=sys.stderr, flush=True)
 
-    def progress_line() -> None:
-        print(progress.line(state.iteration, f"eps {float(egreedy.eps):.3f}, last eval reward "
-                                             f"{state.last_eval_reward:.2f}"), file=sys.stderr, flush=True)
+    def warm_up(self, stop: StopRequest) -> None:
+        """A fresh run's random warm-up, its first evaluation (and the check that one episode may
+        stand for ten); nothing for a resumed run."""
+        if not self.fresh:
+            return
+        cfg, state = self.cfg, self.state
+        if self.lines:
+            print(f"random warm-up: {cfg.init_random_frames} steps", file=sys.stderr, flush=True)
+        state.phase_s["env"] += random_warm_up(self.frames, self.buffer, cfg.init_random_frames, self.bar, stop,
+                                               boundaries=cfg.algo.boundary == "released")
+        self.evaluate(0)
+        if self.mode == "single-deterministic" and not check_deterministic(
+                self.eval_env, self.agent.actor, max_steps=self.max_steps, seed=eval_seed(cfg.seed, 0)):
+            raise RuntimeError("two greedy evaluation episodes from two resets differ: the env is not "
+                               "deterministic, so evaluating one episode for ten would be wrong")
+        self.bar.reset(total=cfg.max_iterations)
+        self.bar.set_description("train")
+        self.progress.start(state.iteration)
+        self.window_t0 = time.perf_counter()
 
-    try:
-        with stop:
-            if payload is None:
-                if lines:
-                    print(f"random warm-up: {cfg.init_random_frames} steps", file=sys.stderr, flush=True)
-                state.phase_s["env"] += random_warm_up(frames, buffer, cfg.init_random_frames, bar, stop,
-                                                       boundaries=algo.boundary == "released")
-                run_eval(0)
-                if mode == "single-deterministic" and not check_deterministic(
-                        eval_env, actor, max_steps=max_steps, seed=eval_seed(cfg.seed, 0)):
-                    raise RuntimeError("two greedy evaluation episodes from two resets differ: the env is not "
-                                       "deterministic, so evaluating one episode for ten would be wrong")
-                bar.reset(total=cfg.max_iterations)
-                bar.set_description("train")
-                progress.start(state.iteration)
+    def iterate(self, stop: StopRequest) -> None:
+        """One iteration: collect, store, learn; evaluate, log, and a checkpoint when one is due (a
+        stop is checkpointed by the caller, :meth:`save`)."""
+        cfg, state, agent, buffer = self.cfg, self.state, self.agent, self.buffer
+        algo, eps, egreedy = cfg.algo, cfg.algo.eps, agent.egreedy
+        # 1. act: one epsilon-greedy step, stored in the replay buffer
+        t0 = time.perf_counter()
+        egreedy.eps.fill_(epsilon_at(state.iteration, start=eps.start, minimum=eps.min,
+                                     factor=eps.factor, every=eps.every))
+        step = next(self.frames)
+        if algo.boundary == "released":  # the released buffer: a masked pair at each boundary
+            buffer.extend(with_validity(step, True))
+            if step["next", "done"].any():
+                buffer.extend(boundary_entry(step))
+        else:
+            buffer.extend(step)
+        t1 = time.perf_counter()
+        # 2. learn: one gradient step on 64 sampled transitions (uniformly, unless
+        # buffer.kind=prioritized: then the loss's td_error becomes their priorities)
+        batch = buffer.sample()
+        state.window_loss.append(dqn_update(agent, batch))
+        buffer.update_tensordict_priority(batch)  # a uniform buffer: does nothing
+        t2 = time.perf_counter()
+        state.phase_s["env"] += t1 - t0
+        state.phase_s["learn"] += t2 - t1
+        state.iteration += 1
+        episode_ended = bool(step["next", "done"].any())
+        if episode_ended:
+            state.episodes += 1
+            self.logger.log_scalar("train/episode_reward", float(step["next", "episode_reward"].sum()),
+                                   step=state.iteration)
 
-            window_t0 = time.perf_counter()
-            while state.iteration < cfg.max_iterations and not state.solved:
-                # 1. act: one epsilon-greedy step, stored in the replay buffer
-                t0 = time.perf_counter()
-                egreedy.eps.fill_(epsilon_at(state.iteration, start=eps.start, minimum=eps.min,
-                                             factor=eps.factor, every=eps.every))
-                step = next(frames)
-                if algo.boundary == "released":  # the released buffer: a masked pair at each boundary
-                    buffer.extend(with_validity(step, True))
-                    if step["next", "done"].any():
-                        buffer.extend(boundary_entry(step))
-                else:
-                    buffer.extend(step)
-                t1 = time.perf_counter()
-                # 2. learn: one gradient step on 64 sampled transitions (uniformly, unless
-                # buffer.kind=prioritized: then the loss's td_error becomes their priorities)
-                batch = buffer.sample()
-                state.window_loss.append(dqn_update(agent, batch))
-                buffer.update_tensordict_priority(batch)  # a uniform buffer: does nothing
-                t2 = time.perf_counter()
-                state.phase_s["env"] += t1 - t0
-                state.phase_s["learn"] += t2 - t1
-                state.iteration += 1
-                episode_ended = bool(step["next", "done"].any())
-                if episode_ended:
-                    state.episodes += 1
-                    logger.log_scalar("train/episode_reward", float(step["next", "episode_reward"].sum()),
-                                      step=state.iteration)
+        # 3. evaluate, log, checkpoint
+        if state.iteration % cfg.eval.every == 0:
+            self.evaluate(state.iteration)
+        if state.iteration % cfg.log_every == 0 or state.solved or state.iteration == cfg.max_iterations:
+            now = self.clock.stamp(state)
+            log_window(self.logger, state, float(egreedy.eps), seconds=now - self.window_t0,
+                       circuit=execution_counts(agent.actor))
+            self.bar.set_postfix(eps=f"{float(egreedy.eps):.3f}", eval=f"{state.last_eval_reward:.2f}",
+                                 refresh=False)
+            state.window_loss, state.window_it0, self.window_t0 = [], state.iteration, now
+        self.bar.update(1)
+        if self.lines and (self.progress.due() or state.solved or state.iteration == cfg.max_iterations):
+            self.progress_line()
+        # Periodic checkpoints where the env was just reset (nothing to replay on resume);
+        # starting the search checkpoint_every - max_episode_steps after the last one keeps
+        # the gap (and what a killed job loses) at most checkpoint_every iterations. A stop
+        # checkpoints at once, mid-episode too (the caller): the snapshot holds the episode's actions.
+        due = state.iteration - state.last_checkpoint >= max(1, cfg.checkpoint_every - self.max_steps)
+        if episode_ended and due and not self.done and stop.signum is None:
+            self.save()
 
-                # 3. evaluate, log, checkpoint
-                if state.iteration % cfg.eval.every == 0:
-                    run_eval(state.iteration)
-                if state.iteration % cfg.log_every == 0 or state.solved or state.iteration == cfg.max_iterations:
-                    now = clock.stamp(state)
-                    log_window(logger, state, float(egreedy.eps), seconds=now - window_t0,
-                               circuit=execution_counts(agent.actor))
-                    bar.set_postfix(eps=f"{float(egreedy.eps):.3f}", eval=f"{state.last_eval_reward:.2f}",
-                                    refresh=False)
-                    state.window_loss, state.window_it0, window_t0 = [], state.iteration, now
-                bar.update(1)
-                if lines and (progress.due() or state.solved or state.iteration == cfg.max_iterations):
-                    progress_line()
-                # Periodic checkpoints where the env was just reset (nothing to replay on resume);
-                # starting the search checkpoint_every - max_episode_steps after the last one keeps
-                # the gap (and what a killed job loses) at most checkpoint_every iterations. A stop
-                # checkpoints at once, mid-episode too: the snapshot holds the episode's actions.
-                due = state.iteration - state.last_checkpoint >= max(1, cfg.checkpoint_every - max_steps)
-                if (episode_ended and due) or stop.signum is not None:
-                    save(state, clock, agent, buffer, env, checkpoint_path)
-                    if stop.signum is not None:
-                        raise Interrupted(stop.signum, state.iteration)
-            # The final checkpoint is for `qdrl_torchrl.evaluate`; the run's summary marks it complete.
-            save(state, clock, agent, buffer, env, checkpoint_path)
-    finally:
-        bar.close()
-        collector.shutdown()
-        eval_env.close()
-        logger.close()
-    clock.stamp(state)
-    return summary_of(state, cfg, agent.n_params, mode, circuit=execution_counts(agent.actor))
+    def save(self) -> None:
+        """The run's checkpoint at its current iteration."""
+        save(self.state, self.clock, self.agent, self.buffer, self.env, self.checkpoint_path)
+
+    def finish(self) -> dict:
+        """The run's result (its checkpoint is its last already); closes it."""
+        self.close()
+        self.clock.stamp(self.state)
+        return summary_of(self.state, self.cfg, self.agent.n_params, self.mode,
+                          circuit=execution_counts(self.agent.actor))
+
+    def close(self) -> None:
+        if self.closed:
+            return
+        self.closed = True
+        self.bar.close()
+        self.collector.shutdown()
+        self.eval_env.close()
+        self.logger.close()
 
 
 WARM_UP_CHUNK = 500  # random steps per buffer.extend: one write per step costs as much as the step
