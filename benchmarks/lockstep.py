@@ -35,9 +35,9 @@ from train_step import bare_env_ms  # benchmarks/ is the script's directory
 ARCHES = {"nn": "+model=nn-256x128", "pqc1": "+model=pqc1-L36", "pqc3": "+model=pqc3-L24"}
 
 
-def plans_for(world: str, arch: str, iterations: int, seeds: list[int], root: Path) -> list:
+def plans_for(world: str, arch: str, iterations: int, seeds: list[int], root: Path, random_frames: int = 1000) -> list:
     overrides = [f"env={world}", ARCHES[arch], f"seed={seeds[0]}", f"max_iterations={iterations}",
-                 "init_random_frames=1000", "progress=false", "env.solved_threshold=null"]
+                 f"init_random_frames={random_frames}", "progress=false", "env.solved_threshold=null"]
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
         plan = make_plan(to_config(compose("config", overrides=overrides)))
     plans = []

@@ -540,11 +540,6 @@ def _check_circuit_execution(c: Config) -> None:
         raise ConfigError(f"arch.gradient: expected exact with arch.noise; got {a.gradient!r}")
     if (a.shots is not None or a.gradient != "exact" or noisy) and a.backend != "fast":
         raise ConfigError(f"arch.backend: expected fast with shots, parameter_shift or noise; got {a.backend!r}")
-    if (a.shots is not None or a.gradient != "exact") and c.lockstep != 1:
-        # a lockstep group stacks circuits of exact values (noisy or not): a member's shots would
-        # have to come from its own generator in its single run's order
-        raise ConfigError(f"lockstep: expected 1 with arch.shots or arch.gradient=parameter_shift; "
-                          f"got {c.lockstep}")
 
 
 def check(c: Config) -> None:
@@ -605,7 +600,7 @@ def _check_fidelity(c: Config) -> None:
 
 def _check_seams(c: Config) -> None:
     """``logger.extra`` and ``buffer``: their builders' rules (``training.components.check_logger``,
-    ``check_buffer``), and the lockstep group's uniform replay."""
+    ``check_buffer``)."""
     from qdrl_torchrl.training.components import check_buffer, check_logger
 
     for entry in c.logger.extra:
@@ -626,9 +621,6 @@ def _check_seams(c: Config) -> None:
     if b.kind != "uniform" and c.algo.boundary != "none":
         raise ConfigError(f"algo.boundary={c.algo.boundary} needs buffer.kind=uniform (the released buffer is "
                           f"uniform; its boundary pairs carry no priority); got buffer.kind={b.kind}")
-    if b.kind != "uniform" and c.lockstep != 1:
-        raise ConfigError(f"buffer.kind={b.kind} needs lockstep=1: a lockstep group samples its members' "
-                          f"replay uniformly; expected buffer.kind=uniform with lockstep={c.lockstep}")
 
 
 #: The largest lockstep group: K members are K run dirs, K pybullet worlds (and K evaluation

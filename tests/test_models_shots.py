@@ -337,9 +337,10 @@ def test_config_keys_default_to_exact_and_are_checked():
             _config("arch=pqc3", "env=3x3", *overrides)
     with pytest.raises(ConfigError, match="for arch=nn"):
         _config("arch=nn", "env=3x3", "arch.shots=10")
-    # lockstep groups stack circuits of exact values, noisy or not
-    with pytest.raises(ConfigError, match="lockstep: expected 1 with arch.shots or arch.gradient=parameter_shift; got 2"):
-        _config("arch=pqc3", "env=3x3", "arch.shots=10", "lockstep=2", "seed=0")
+    # lockstep groups take shots and parameter shift (their members' single runs side by side,
+    # tests/test_lockstep_options.py), and noise (stacked)
+    assert _config("arch=pqc3", "env=3x3", "arch.shots=10", "lockstep=2", "seed=0").lockstep == 2
+    assert _config("arch=pqc3", "env=3x3", "arch.gradient=parameter_shift", "lockstep=2", "seed=0").lockstep == 2
     assert _config("arch=pqc3", "env=3x3", "arch.noise=0.001", "lockstep=2", "seed=0").lockstep == 2
 
 

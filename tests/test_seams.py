@@ -92,7 +92,6 @@ REFUSED = [
     (["buffer.kind=per"], "buffer.kind='per' is not allowed; expected one of uniform, prioritized"),
     (["buffer.alpha=-1"], "buffer.alpha=-1.0 is not allowed; expected a number >= 0"),
     (["buffer.beta=nan"], "buffer.beta=nan is not allowed; expected a number >= 0"),
-    (["buffer.kind=prioritized", "lockstep=2"], "buffer.kind=prioritized needs lockstep=1"),
 ]
 
 

@@ -62,11 +62,12 @@ from qdrl_torchrl.training.components import (boundary_entry, make_actor, make_c
 from qdrl_torchrl.training.environments import ResetSnapshot, make_eval_env, make_gym_env, world_options
 from qdrl_torchrl.training.evaluation import (EvalResult, Episodes, episode_seeds, eval_env_count, eval_seed,
                                               play_episodes, result_of)
-from qdrl_torchrl.training.loop import Clock, LoopState, ProgressLines, log_window, seed_everything, summary_of
+from qdrl_torchrl.training.loop import (Clock, LoopState, ProgressLines, log_window, seed_everything, summary_of,
+                                        train_runs)
 from qdrl_torchrl.training.schedule import epsilon_at
 from qdrl_torchrl.training.signals import Interrupted, StopRequest
 
-__all__ = ["MemberEnvs", "MemberReplay", "MemberPolicy", "Group", "train_group", "evaluate_members"]
+__all__ = ["MemberEnvs", "MemberReplay", "MemberPolicy", "Group", "train_group", "evaluate_members", "stacks"]
 
 
 # --------------------------------------------------------------------------------------- the env
@@ -513,6 +514,17 @@ def deterministic_members(eval_envs: list, actor, *, max_steps: int, seeds: list
 # ------------------------------------------------------------------------------------------ the loop
 
 
+def stacks(plan: RunPlan) -> bool:
+    """Whether a group of ``plan``'s config is trained stacked (:class:`Group`: one batched network,
+    one storage): an NN or a circuit of exact values (noisy or not) with the uniform replay. The
+    others (``buffer.kind=prioritized``, ``arch.shots``, ``arch.gradient=parameter_shift``) are
+    trained as their members' single runs side by side (``loop.train_runs``): a member's shots
+    come from its own stream in its single run's order, its priorities from its own losses; and a
+    stack would hardly help a parameter-shift update (docs/BENCHMARKS.md, "Shots")."""
+    cfg = plan.config
+    return cfg.buffer.kind == "uniform" and cfg.arch.shots is None and cfg.arch.gradient == "exact"
+
+
 COMPACT_WHEN = 0.5  # the group goes on without its finished members once at most half are left
 
 
@@ -533,6 +545,8 @@ def train_group(plans: list[RunPlan], command: str | None = None, on_done=None, 
     from qdrl_torchrl.training.components import make_loggers
 
     first = plans[0]
+    if not stacks(first):  # every member its own single run, one iteration of each in turn
+        return train_runs(plans, command, on_done)
     cfg, world, algo, eps = first.config, first.config.env, first.config.algo, first.config.algo.eps
     max_steps = world.max_episode_steps
     group = Group(plans)
