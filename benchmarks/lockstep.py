@@ -28,8 +28,7 @@ from hydra import compose, initialize_config_dir
 from qdrl_torchrl.config import CONF_DIR, to_config
 from qdrl_torchrl.plan import make_plan
 from qdrl_torchrl.rundir import read_scalars
-from qdrl_torchrl.training.lockstep import train_group
-from qdrl_torchrl.training.loop import train
+from qdrl_torchrl.training.loop import train, train_group
 from train_step import bare_env_ms  # benchmarks/ is the script's directory
 
 ARCHES = {"nn": "+model=nn-256x128", "pqc1": "+model=pqc1-L36", "pqc3": "+model=pqc3-L24"}

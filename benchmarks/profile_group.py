@@ -24,7 +24,7 @@ from pathlib import Path
 import torch
 
 from lockstep import ARCHES, plans_for  # benchmarks/ is the script's directory
-from qdrl_torchrl.training.lockstep import train_group
+from qdrl_torchrl.training.loop import train_group
 
 
 def cpu_model() -> str:

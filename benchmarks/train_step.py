@@ -35,7 +35,8 @@ from qdrl_torchrl.config import CONF_DIR, to_config
 from qdrl_torchrl.training.environments import make_env, make_eval_env, make_gym_env
 from qdrl_torchrl.training.evaluation import episode_seeds, eval_seed, run_episodes
 from qdrl_torchrl.plan import make_plan
-from qdrl_torchrl.training.loop import build_agent, train
+from qdrl_torchrl.training.loop import train
+from qdrl_torchrl.training.single import build_agent
 
 ARCHES = {"nn": "+model=nn-256x128", "pqc1": "+model=pqc1-L36", "pqc3": "+model=pqc3-L24"}
 DYNAMIC = {"nn": "+model=nn-256x128", "pqc1": "+model=pqc1-L24", "pqc3": "+model=pqc3-L16"}

@@ -24,7 +24,7 @@ import torch
 from qdrl_torchrl.envs import ENV_IDS
 from qdrl_torchrl.training.components import make_collector, make_replay_buffer
 from qdrl_torchrl.training.environments import make_env
-from qdrl_torchrl.training.loop import StopRequest, random_warm_up, seed_everything
+from qdrl_torchrl.training.single import StopRequest, random_warm_up, seed_everything
 
 
 class _NoBar:

@@ -3,7 +3,7 @@
 The only place that sees the Hydra config: check -> plan -> loop. It checks the config once
 (``qdrl_torchrl.config``), makes the run plan once (``qdrl_torchrl.plan``), fixes the seed, makes
 the run directory and hands the plan to ``training.loop.train`` (``lockstep=K``: K seeds to
-``training.lockstep.train_group``).
+``training.loop.train_group``).
 Rerunning the same command skips a complete run and resumes an interrupted one from its
 checkpoint (an unseeded command: the one run of the same config). Ctrl-C, SIGTERM or SIGUSR2 stops
 after the iteration in progress with a checkpoint (exit 130, 143 or 140); in a SLURM job of a
@@ -273,7 +273,7 @@ def run_group(plan: RunPlan, resolved: dict, members: list[int] | None = None) -
     import contextlib
 
     from qdrl_torchrl.training import run_files
-    from qdrl_torchrl.training.lockstep import train_group
+    from qdrl_torchrl.training.loop import train_group
     from qdrl_torchrl.training.run_dir import RunLock
     from qdrl_torchrl.training.signals import Interrupted
 

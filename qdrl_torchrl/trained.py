@@ -167,7 +167,7 @@ def load_agent(run_dir: Path):
     from qdrl_torchrl.quiet import quiet_torchrl
     from qdrl_torchrl.training.checkpoint import load_checked, trained_on_of
     from qdrl_torchrl.training.environments import make_env, world_options
-    from qdrl_torchrl.training.loop import build_agent
+    from qdrl_torchrl.training.single import build_agent
 
     quiet_torchrl()
     rd = RunDir(run_dir)

@@ -118,7 +118,7 @@ def test_a_member_starts_from_its_single_runs_parameters_warm_up_and_replay_draw
     from qdrl_torchrl.training.components import make_collector, make_replay_buffer
     from qdrl_torchrl.training.environments import make_env
     from qdrl_torchrl.training.lockstep import Group
-    from qdrl_torchrl.training.loop import build_agent, seed_everything
+    from qdrl_torchrl.training.single import build_agent, seed_everything
 
     plans = _plans([5, 6, 7], tmp_path, *MODELS[model])
     group = Group(plans)
@@ -159,7 +159,7 @@ def test_a_member_starts_from_its_single_runs_parameters_warm_up_and_replay_draw
 
 
 def test_a_member_in_a_group_equals_it_alone_in_a_group_of_one(tmp_path):
-    from qdrl_torchrl.training.lockstep import train_group
+    from qdrl_torchrl.training.loop import train_group
 
     model = MODELS["nn"]
     pair = _plans([8, 9], tmp_path / "pair", *model)
@@ -208,6 +208,7 @@ def test_a_group_stopped_mid_run_resumes_to_the_csvs_of_one_not_stopped(tmp_path
 @pytest.mark.slow
 def test_a_group_that_goes_on_without_its_finished_members_gives_the_same_csvs(tmp_path, monkeypatch, capsys):
     import qdrl_torchrl.training.lockstep as lockstep
+    from qdrl_torchrl.training.loop import train_group
 
     # seeds 0-3 pass -2.8 at iterations 0, 100, 200 and 100: after 100 one member goes on alone
     model = [*MODELS["nn"], "env.solved_threshold=-2.8", "max_iterations=300"]
@@ -219,7 +220,7 @@ def test_a_group_that_goes_on_without_its_finished_members_gives_the_same_csvs(t
             plan.run_dir.mkdir(parents=True)
             (plan.run_dir / "config.yaml").write_text("seed: %d\n" % plan.seed)
             (plan.run_dir / "meta.json").write_text("{}")
-        runs[name] = [r["steps_to_solve"] if r["solved"] else None for r in lockstep.train_group(plans)]
+        runs[name] = [r["steps_to_solve"] if r["solved"] else None for r in train_group(plans)]
         printed = capsys.readouterr().out
         assert ("going on with the lockstep group" in printed) == (compact > 0), (runs, printed)
     assert runs["compacted"] == runs["whole"]

@@ -67,7 +67,7 @@ def test_evaluate_rebuilds_the_trained_circuit(trained):
     from qdrl_torchrl import evaluate
     from qdrl_torchrl.training.environments import make_env
     from qdrl_torchrl.plan import make_plan
-    from qdrl_torchrl.training.loop import build_agent
+    from qdrl_torchrl.training.single import build_agent
 
     out, summary = trained
     run_dir = out / "3x3-yaml_ansatz-L3-seed5"

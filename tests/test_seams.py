@@ -283,21 +283,21 @@ def test_the_prioritized_buffer_trains_3x3_and_its_priorities_change(prioritized
 def test_a_prioritized_run_stopped_mid_run_resumes_bit_identical(prioritized, tmp_path, monkeypatch):
     """Its checkpoint carries the sampler's trees (plain tensors), so the resumed run samples as
     the run not stopped did."""
-    from qdrl_torchrl.training import loop
+    from qdrl_torchrl.training import single
 
-    update, calls = loop.dqn_update, []
+    update, calls = single.optimizer_step, []
 
-    def update_then_stop(agent, batch):
+    def update_then_stop(optimizer, loss):
         calls.append(1)
         if len(calls) == 150:
             signal.raise_signal(signal.SIGTERM)
-        return update(agent, batch)
+        return update(optimizer, loss)
 
-    monkeypatch.setattr(loop, "dqn_update", update_then_stop)
+    monkeypatch.setattr(single, "optimizer_step", update_then_stop)
     with pytest.raises(SystemExit) as stopped:
         train_run(tmp_path, "buffer.kind=prioritized")
     assert stopped.value.code == 128 + signal.SIGTERM
-    monkeypatch.setattr(loop, "dqn_update", update)
+    monkeypatch.setattr(single, "optimizer_step", update)
     resumed = train_run(tmp_path, "buffer.kind=prioritized")
     assert scalars(resumed) == scalars(prioritized)
 

@@ -167,7 +167,7 @@ def test_replay_buffer_samples_uniformly_from_what_was_stored():
 @pytest.mark.parametrize("kind", ["uniform", "prioritized"])
 @pytest.mark.parametrize("n_frames", [1, 499, 1200])
 def test_the_chunked_warm_up_stores_what_one_extend_per_step_stores(kind, n_frames):
-    from qdrl_torchrl.training.loop import WARM_UP_CHUNK, StopRequest, random_warm_up
+    from qdrl_torchrl.training.single import WARM_UP_CHUNK, StopRequest, random_warm_up
 
     assert n_frames == 1 or n_frames % WARM_UP_CHUNK  # a short last chunk (1200: 500, 500, 200)
     steps = [batch([False], [i % 7 == 6], seed=i) for i in range(n_frames)]

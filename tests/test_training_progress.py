@@ -5,7 +5,7 @@ from __future__ import annotations
 import re
 
 from support import run_module
-from qdrl_torchrl.training.loop import LINE_EVERY_S, ProgressLines
+from qdrl_torchrl.training.single import LINE_EVERY_S, ProgressLines
 
 
 class FakeClock:

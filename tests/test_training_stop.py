@@ -11,7 +11,7 @@ from hydra import compose, initialize_config_dir
 
 from qdrl_torchrl.config import CONF_DIR
 from qdrl_torchrl.train import run
-from qdrl_torchrl.training import loop
+from qdrl_torchrl.training import single
 from qdrl_torchrl.training.checkpoint import load_checkpoint
 from qdrl_torchrl.training.signals import StopRequest, pass_on
 
@@ -43,18 +43,18 @@ def straight(tmp_path_factory) -> Path:
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGUSR2])
 def test_a_stop_mid_episode_checkpoints_that_step_and_resumes_bit_identical(straight, tmp_path, monkeypatch,
                                                                            capsys, sig):
-    update, calls = loop.dqn_update, []
+    update, calls = single.optimizer_step, []
 
-    def update_then_signal_twice(agent, batch):
+    def update_then_signal_twice(optimizer, loss):
         calls.append(1)
         if len(calls) == STOP_AT:  # the stop arrives during an update, and again before it ends
             signal.raise_signal(sig)
-            loss = update(agent, batch)
+            update(optimizer, loss)
             signal.raise_signal(sig)
-            return loss
-        return update(agent, batch)
+            return
+        update(optimizer, loss)
 
-    monkeypatch.setattr(loop, "dqn_update", update_then_signal_twice)
+    monkeypatch.setattr(single, "optimizer_step", update_then_signal_twice)
     with pytest.raises(SystemExit) as stopped:
         run(cfg(tmp_path))
     assert stopped.value.code == 128 + sig
@@ -67,7 +67,7 @@ def test_a_stop_mid_episode_checkpoints_that_step_and_resumes_bit_identical(stra
     assert payload["loop"]["iteration"] == STOP_AT
     assert len(payload["env_snapshot"]["actions"]) > 0, "the stop fell on an episode end: choose another STOP_AT"
 
-    monkeypatch.setattr(loop, "dqn_update", update)
+    monkeypatch.setattr(single, "optimizer_step", update)
     summary = run(cfg(tmp_path))
     assert summary["complete"]
     assert f"resuming from {run_dir / 'checkpoint.pt'} at iteration {STOP_AT}" in capsys.readouterr().out

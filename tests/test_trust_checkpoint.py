@@ -81,7 +81,7 @@ def test_renamed_parameter_keys_are_refused(runs):
     from qdrl_torchrl.config import to_config
     from qdrl_torchrl.training.environments import make_env
     from qdrl_torchrl.plan import make_plan
-    from qdrl_torchrl.training.loop import build_agent
+    from qdrl_torchrl.training.single import build_agent
 
     payload = ckpt.load_checkpoint(runs["pqc1"] / "checkpoint.pt")
     renamed = {k.replace("module.theta", "module.circuit.theta"): v for k, v in payload["loss_module"].items()}

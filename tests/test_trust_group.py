@@ -224,7 +224,7 @@ def test_a_single_run_whose_resume_fails_does_not_record_it(tmp_path, monkeypatc
     assert done.returncode == 0, done.stderr
     [run_dir] = tmp_path.glob("*-seed5")
     (run_dir / "summary.json").unlink()
-    import qdrl_torchrl.training.loop as loop
+    import qdrl_torchrl.training.single as single
 
     def broken(*_args, **_kwargs):
         raise ConfigErrorForTest("the logger could not start")
@@ -234,7 +234,7 @@ def test_a_single_run_whose_resume_fails_does_not_record_it(tmp_path, monkeypatc
     class ConfigErrorForTest(ConfigError):
         pass
 
-    monkeypatch.setattr(loop, "make_loggers", broken)
+    monkeypatch.setattr(single, "make_loggers", broken)
     failed = run_in_process("qdrl_torchrl.train", *args, cwd=REPO, monkeypatch=monkeypatch, capfd=capfd)
     assert failed.returncode == 2 and "the logger could not start" in failed.stderr, failed.stderr
     assert "resumes" not in json.loads((run_dir / "meta.json").read_text())

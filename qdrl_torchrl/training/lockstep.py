@@ -57,17 +57,18 @@ from qdrl_torchrl.models.value_module import QuantumValueModule
 from qdrl_torchrl.plan import RunPlan
 from qdrl_torchrl.training import checkpoint as ckpt
 from qdrl_torchrl.training import group_checkpoint
-from qdrl_torchrl.training.components import (boundary_entry, make_actor, make_collector, make_loss, make_optimizer,
-                                              make_target_updater, masked_mean, with_validity)
+from qdrl_torchrl.training.components import (boundary_entry, make_actor, make_collector, make_loggers, make_loss,
+                                              make_optimizer, make_target_updater, masked_mean, with_validity)
 from qdrl_torchrl.training.environments import ResetSnapshot, make_eval_env, make_gym_env, world_options
 from qdrl_torchrl.training.evaluation import (EvalResult, Episodes, episode_seeds, eval_env_count, eval_seed,
                                               play_episodes, result_of)
-from qdrl_torchrl.training.loop import (Clock, LoopState, ProgressLines, log_window, seed_everything, summary_of,
-                                        train_runs)
+from qdrl_torchrl.rundir import RunDir, ScalarLogger, add_to_meta, record_resume, truncate_scalars
+from qdrl_torchrl.training.single import (Clock, LoopState, ProgressLines, log_window, optimizer_step, record_eval,
+                                          seed_everything, summary_of)
 from qdrl_torchrl.training.schedule import epsilon_at
 from qdrl_torchrl.training.signals import Interrupted, StopRequest
 
-__all__ = ["MemberEnvs", "MemberReplay", "MemberPolicy", "Group", "train_group", "evaluate_members", "stacks"]
+__all__ = ["MemberEnvs", "MemberReplay", "MemberPolicy", "Group", "Stacked", "evaluate_members", "stacks"]
 
 
 # --------------------------------------------------------------------------------------- the env
@@ -518,7 +519,7 @@ def stacks(plan: RunPlan) -> bool:
     """Whether a group of ``plan``'s config is trained stacked (:class:`Group`: one batched network,
     one storage): an NN or a circuit of exact values (noisy or not) with the uniform replay. The
     others (``buffer.kind=prioritized``, ``arch.shots``, ``arch.gradient=parameter_shift``) are
-    trained as their members' single runs side by side (``loop.train_runs``): a member's shots
+    trained as their members' single runs side by side (``single.SingleRuns``): a member's shots
     come from its own stream in its single run's order, its priorities from its own losses; and a
     stack would hardly help a parameter-shift update (docs/BENCHMARKS.md, "Shots")."""
     cfg = plan.config
@@ -528,260 +529,299 @@ def stacks(plan: RunPlan) -> bool:
 COMPACT_WHEN = 0.5  # the group goes on without its finished members once at most half are left
 
 
-class _Compact(Exception):
-    """The active members, checkpointed, go on as a smaller group (see ``train_group``)."""
-
-
-def train_group(plans: list[RunPlan], command: str | None = None, on_done=None, *,
-                compacted: bool = False) -> list[dict]:
-    """Train the members ``plans`` (one config, their seeds and run dirs fixed) in lockstep,
-    resuming from their checkpoints if they all have one; ``on_done(plan, result)`` is called as
-    each member finishes (its summary). Returns the members' results (``loop.summary_of``).
+class Stacked:
+    """K members stacked (the module's table), with one method per step of ``loop.run_loop``;
+    resumed from their checkpoints if they all have one.
 
     Finished members stop learning; once at most half the members of a group of 4 or more are
-    left, those left are checkpointed and go on as a group of their own (the resume is exact, so
-    this changes only the cost: a group no longer steps members that are done)."""
-    from qdrl_torchrl.rundir import CHECKPOINT, ScalarLogger, add_to_meta, record_resume, truncate_scalars
-    from qdrl_torchrl.training.components import make_loggers
+    left, those left are checkpointed and go on as a stacked group of their own
+    (:meth:`compacted`; the resume is exact, so this changes only the cost: a group no longer
+    steps members that are done). ``compacted``: this group is such a smaller one."""
 
-    first = plans[0]
-    if not stacks(first):  # every member its own single run, one iteration of each in turn
-        return train_runs(plans, command, on_done)
-    cfg, world, algo, eps = first.config, first.config.env, first.config.algo, first.config.algo.eps
-    max_steps = world.max_episode_steps
-    group = Group(plans)
-    n_members = len(plans)
-    mode = first.eval_mode
-    n_eval_envs = eval_env_count(mode, cfg.eval.episodes)
-    eval_envs = [make_eval_env(world.kind, world.gym_id, n_envs=n_eval_envs, max_episode_steps=max_steps,
-                               **world_options(world), device=cfg.device) for _ in plans]
-    paths = [Path(plan.run_dir) / CHECKPOINT for plan in plans]
-    recovered = group_checkpoint.recover([Path(plan.run_dir) for plan in plans],
-                                         lambda path: ckpt.load_checkpoint(path)["loop"]["iteration"])
-    if recovered:
-        print(recovered, flush=True)
-    have = [p.is_file() for p in paths]
-    if any(have) and not all(have):
-        missing = [p.parent.name for p, h in zip(paths, have) if not h]
-        raise ckpt.CheckpointError(f"a lockstep group resumes all its members or none; no checkpoint in "
-                                   f"{', '.join(missing)}: delete the other members' checkpoints to start over")
-    resume = all(have)
-    members = []
-    trained_on = [ckpt.trained_on_of(Path(p.run_dir), _SpecView(first)) for p in plans]
-    # every member's checkpoint read and checked before anything is changed or recorded
-    payloads = ([ckpt.load_checked(paths[k], group.shadows[k], trained_on=trained_on[k]) for k in range(n_members)]
-                if resume else [None] * n_members)
-    states = [LoopState() if payload is None else LoopState(**payload["loop"]) for payload in payloads]
-    iterations = {s.iteration for s in states if not is_done(s, cfg.max_iterations)}
-    if resume and len(iterations) > 1:
-        raise ckpt.CheckpointError(f"the members' checkpoints are at different iterations "
-                                   f"({sorted(iterations)}); expected one group checkpoint")
-    for k, plan in enumerate(plans):
-        add_to_meta(Path(plan.run_dir), params=group.n_params)
+    def __init__(self, plans: list[RunPlan], command: str | None = None, compacted: bool = False):
+        first = plans[0]
+        cfg, world = first.config, first.config.env
+        self.plans, self.cfg, self.command = plans, cfg, command
+        self.max_steps = max_steps = world.max_episode_steps
+        self.closed = False
+        self.group = group = Group(plans)
+        self.n_members = n_members = len(plans)
+        self.mode = first.eval_mode
+        n_eval_envs = eval_env_count(self.mode, cfg.eval.episodes)
+        self.eval_envs = [make_eval_env(world.kind, world.gym_id, n_envs=n_eval_envs, max_episode_steps=max_steps,
+                                        **world_options(world), device=cfg.device) for _ in plans]
+        run_dirs = [RunDir(plan.run_dir) for plan in plans]
+        self.paths = paths = [d.checkpoint_path for d in run_dirs]
+        recovered = group_checkpoint.recover([d.path for d in run_dirs],
+                                             lambda path: ckpt.load_checkpoint(path)["loop"]["iteration"])
+        if recovered:
+            print(recovered, flush=True)
+        have = [p.is_file() for p in paths]
+        if any(have) and not all(have):
+            missing = [d.path.name for d, h in zip(run_dirs, have) if not h]
+            raise ckpt.CheckpointError(f"a lockstep group resumes all its members or none; no checkpoint in "
+                                       f"{', '.join(missing)}: delete the other members' checkpoints to start over")
+        self.resume = resume = all(have)
+        members = []
+        self.trained_on = trained_on = [ckpt.trained_on_of(d.path, _SpecView(first)) for d in run_dirs]
+        # every member's checkpoint read and checked before anything is changed or recorded
+        payloads = ([ckpt.load_checked(paths[k], group.shadows[k], trained_on=trained_on[k]) for k in range(n_members)]
+                    if resume else [None] * n_members)
+        states = [LoopState() if payload is None else LoopState(**payload["loop"]) for payload in payloads]
+        iterations = {s.iteration for s in states if not is_done(s, cfg.max_iterations)}
+        if resume and len(iterations) > 1:
+            raise ckpt.CheckpointError(f"the members' checkpoints are at different iterations "
+                                       f"({sorted(iterations)}); expected one group checkpoint")
+        for k, plan in enumerate(plans):
+            add_to_meta(run_dirs[k].path, params=group.n_params)
+            if resume:
+                payload = payloads[k]
+                group.load_member_loss_state(k, payload["loss_module"])
+                group.load_member_optimizer_state(k, payload["optimizer"])
+                group.buffer.load_member_state(k, payload["buffer"])
+                group.target_updater.counter = payload["target_updater_counter"]
+                group.generators[k].set_state(payload["rng"]["torch"])
+                group.env.restore(k, payload["env_snapshot"])
+                truncate_scalars(run_dirs[k].scalars_path, states[k].iteration, payload["scalars"])
+            members.append(Member(plan, states[k], make_loggers(ScalarLogger(run_dirs[k].path, fresh=not resume),
+                                                                plan.config.logger.extra, run_dirs[k].path),
+                                  group.generators[k], group.shadows[k]))
+        self.members = members
         if resume:
-            payload = payloads[k]
-            group.load_member_loss_state(k, payload["loss_module"])
-            group.load_member_optimizer_state(k, payload["optimizer"])
-            group.buffer.load_member_state(k, payload["buffer"])
-            group.target_updater.counter = payload["target_updater_counter"]
-            group.generators[k].set_state(payload["rng"]["torch"])
-            group.env.restore(k, payload["env_snapshot"])
-            truncate_scalars(Path(plan.run_dir) / "scalars", states[k].iteration, payload["scalars"])
-        members.append(Member(plan, states[k], make_loggers(ScalarLogger(Path(plan.run_dir), fresh=not resume),
-                                                            plan.config.logger.extra, Path(plan.run_dir)),
-                              group.generators[k], group.shadows[k]))
-    if resume:
-        if not compacted:  # the resume happens: recorded once every member's part of it has worked
-            for m in members:
-                record_resume(Path(m.plan.run_dir), m.state.iteration, command)
-        print(f"{'going on with' if compacted else 'resuming'} the lockstep group of {n_members} from iteration "
-              f"{iterations.pop() if iterations else members[0].state.iteration}", flush=True)
-    else:
-        group.env.seed_members([plan.seed for plan in plans])
-    collector = make_collector(group.env, group.policy, init_random_frames=0,
-                               total_frames=n_members * (cfg.init_random_frames + cfg.max_iterations + 2))
-    frames = iter(collector)
-    group.policy.armed = True
-    if group.counters is not None:
-        group.counters.count_probe()
-        for k, m in enumerate(members):  # a resumed (or smaller) group: the checkpoints' counts hold the probe
-            group.counters.set_counts(k, m.state.circuit)
-    # the group's clock and last checkpoint: every member's cost is the group's time
-    going = next((m for m in members if not is_done(m.state, cfg.max_iterations)), members[0])
-    state0 = LoopState(elapsed_s=going.state.elapsed_s, cpu_s=going.state.cpu_s,
-                       last_checkpoint=going.state.last_checkpoint)
-    clock = Clock.going_on_from(state0)
-    stop = StopRequest()
-    results: list[dict | None] = [None] * n_members
-    progress = ProgressLines(cfg.max_iterations)
+            if not compacted:  # the resume happens: recorded once every member's part of it has worked
+                for m in members:
+                    record_resume(Path(m.plan.run_dir), m.state.iteration, command)
+            print(f"{'going on with' if compacted else 'resuming'} the lockstep group of {n_members} from "
+                  f"iteration {iterations.pop() if iterations else members[0].state.iteration}", flush=True)
+        else:
+            group.env.seed_members([plan.seed for plan in plans])
+        self.collector = make_collector(group.env, group.policy, init_random_frames=0,
+                                        total_frames=n_members * (cfg.init_random_frames + cfg.max_iterations + 2))
+        self.frames = iter(self.collector)
+        group.policy.armed = True
+        group.policy.random = not resume
+        if group.counters is not None:
+            group.counters.count_probe()
+            for k, m in enumerate(members):  # a resumed (or smaller) group: the checkpoints' counts hold the probe
+                group.counters.set_counts(k, m.state.circuit)
+        # the group's clock and last checkpoint: every member's cost is the group's time
+        going = next((m for m in members if not is_done(m.state, cfg.max_iterations)), members[0])
+        self.state0 = LoopState(elapsed_s=going.state.elapsed_s, cpu_s=going.state.cpu_s,
+                                last_checkpoint=going.state.last_checkpoint)
+        self.clock = Clock.going_on_from(self.state0)
+        self.progress = ProgressLines(cfg.max_iterations)
+        # members done before the loop steps them (a checkpoint at the end of the member's run,
+        # whose summary was not written): that checkpoint is their last
+        self.saved_last = {k for k, m in enumerate(members) if resume and is_done(m.state, cfg.max_iterations)}
+        self.window_t0 = time.perf_counter()
+        if self.active():
+            self.progress.start(self.iteration())
 
-    def active() -> list[int]:
-        return [k for k, m in enumerate(members) if not m.done]
+    def active(self) -> list[int]:
+        return [k for k, m in enumerate(self.members) if not m.done]
 
-    def run_eval(iteration: int) -> None:
+    def iteration(self) -> int:
+        """The members' iteration (every active member is at the same one)."""
+        return self.members[self.active()[0]].state.iteration
+
+    # -- the warm-up and the loop's steps, in its order
+
+    def warm_up(self, stop: StopRequest) -> None:
+        """A fresh group's random warm-up and first evaluation (with the check that one episode
+        may stand for ten); nothing for a resumed group."""
+        if self.resume:
+            return
+        cfg, group = self.cfg, self.group
+        for _ in range(cfg.init_random_frames):
+            t0 = time.perf_counter()
+            self.extend(next(self.frames).squeeze(1))
+            _add_phase(self.members, "env", time.perf_counter() - t0)
+            if stop.signum is not None:
+                raise Interrupted(stop.signum, None)
+        self._evaluate(0)
+        if self.mode == "single-deterministic":
+            self._check_deterministic(0)
+        group.policy.random = False
+        self.window_t0 = time.perf_counter()
+        if self.active():
+            self.progress.start(self.iteration())
+
+    def set_epsilon(self) -> None:
+        eps = self.cfg.algo.eps
+        self.group.policy.eps.fill_(epsilon_at(self.iteration(), start=eps.start, minimum=eps.min,
+                                               factor=eps.factor, every=eps.every))
+
+    def collect(self) -> TensorDictBase:
+        """One epsilon-greedy step of every member (batch ``[K]``)."""
+        return next(self.frames).squeeze(1)
+
+    def extend(self, step: TensorDictBase) -> None:
+        """Each member's transition, and with ``algo.boundary=released`` the boundary entry of each
+        member whose episode it ended (members' buffers then differ in length)."""
+        buffer = self.group.buffer
+        if self.cfg.algo.boundary != "released":
+            buffer.extend(step)
+            return
+        buffer.extend(with_validity(step, True))
+        ended = step["next", "done"].reshape(len(self.plans), -1).any(-1).nonzero().flatten().tolist()
+        if ended:
+            buffer.extend(boundary_entry(step), members=ended)
+
+    def sample(self) -> TensorDictBase:
+        return self.group.buffer.sample()
+
+    def loss(self, batch: TensorDictBase) -> torch.Tensor:
+        """Each member's mean loss ``[K]`` (``algo.boundary=released``: its boundary pairs masked
+        out and counted in its mean)."""
+        per_sample = self.group.loss_module(batch)["loss"]  # [K, batch]
+        return masked_mean(per_sample, batch["valid"]) if "valid" in batch.keys() else per_sample.mean(-1)
+
+    def optimizer_step(self, per_member: torch.Tensor) -> None:
+        """One Adam step on the sum of the active members' losses: each member's gradient is its
+        single run's (Adam is elementwise: K Adams)."""
+        mask = torch.zeros(len(self.plans), dtype=per_member.dtype)
+        mask[self.active()] = 1.0
+        optimizer_step(self.group.optimizer, (per_member * mask).sum())
+
+    def update_priorities(self, batch: TensorDictBase) -> None:
+        """Nothing: a stacked group's replay is uniform (``stacks``)."""
+
+    def update_target(self) -> None:
+        self.group.target_updater.step()
+
+    def advance(self, step: TensorDictBase, per_member: torch.Tensor, env_s: float, learn_s: float) -> None:
+        active = self.active()
+        losses = per_member.detach().tolist()
+        ended = step["next", "done"].reshape(-1).tolist()
+        for k in active:
+            m = self.members[k]
+            m.state.phase_s["env"] += env_s / len(active)
+            m.state.phase_s["learn"] += learn_s / len(active)
+            m.state.window_loss.append(losses[k])
+            m.state.iteration += 1
+            if ended[k]:
+                m.state.episodes += 1
+                m.logger.log_scalar("train/episode_reward", float(step["next", "episode_reward"][k].sum()),
+                                    step=m.state.iteration)
+
+    def evaluate_due(self) -> None:
+        iteration = self.iteration()
+        if iteration % self.cfg.eval.every == 0:
+            self._evaluate(iteration)
+
+    def log_due(self) -> None:
+        cfg, iteration, now = self.cfg, self.iteration(), None
+        for k in self.active():
+            m = self.members[k]
+            if iteration % cfg.log_every == 0 or m.state.solved or iteration == cfg.max_iterations:
+                now = now or self.clock.stamp(self.state0)
+                _copy_clock(self.state0, m.state)
+                log_window(m.logger, m.state, float(self.group.policy.eps), seconds=now - self.window_t0,
+                           circuit=self.group.circuit_counts(k))
+                m.state.window_loss, m.state.window_it0 = [], iteration
+        if now is not None:
+            self.window_t0 = now
+
+    def done(self) -> list[int]:
+        return [k for k in self.active() if is_done(self.members[k].state, self.cfg.max_iterations)]
+
+    def finish(self, k: int) -> dict:
+        """Member ``k`` is done: its last checkpoint (unless its checkpoint is the last one
+        already), its summary; it leaves the group."""
+        m = self.members[k]
+        if k not in self.saved_last:
+            self.clock.stamp(self.state0)
+            _copy_clock(self.state0, m.state)
+            _save_member(self.group, k, m, self.paths[k], self.trained_on[k])
+        m.done = True
+        m.logger.close()
+        return summary_of(m.state, m.plan.config, self.group.n_params, self.mode, circuit=self.group.circuit_counts(k))
+
+    def report(self) -> None:
+        """A progress line every 30 s: the members still training (all of them once done)."""
+        if self.cfg.progress is False or not (self.progress.due() or not self.active()):
+            return
+        members, active = self.members, self.active()
+        last = [members[k].state.last_eval_reward for k in active] or [m.state.last_eval_reward for m in members]
+        iteration = max(m.state.iteration for m in members)
+        print(f"lockstep group of {self.n_members}: " + self.progress.line(
+            iteration, f"{self.n_members - len(active)} done, eps {float(self.group.policy.eps):.3f}, "
+                       f"last eval reward {sum(last) / len(last):.2f} (members' mean)"),
+              file=sys.stderr, flush=True)
+
+    def checkpoint_due(self, stop: StopRequest) -> None:
+        """One checkpoint for every member at one iteration, mid-episode or not (the env snapshot
+        replays the episode in progress), every ``checkpoint_every`` and at a stop."""
+        iteration = self.iteration()
+        if iteration - self.state0.last_checkpoint >= self.cfg.checkpoint_every or stop.signum is not None:
+            self._save_all()
+            self.state0.last_checkpoint = iteration
+
+    def compacted(self) -> Stacked:
+        """This group, or (once at most :data:`COMPACT_WHEN` of a group of 4 or more are left) its
+        active members checkpointed and going on as a smaller stacked group."""
+        active = self.active()
+        if self.n_members < 4 or len(active) > COMPACT_WHEN * self.n_members:
+            return self
+        self._save_all()
+        self.close()
+        return Stacked([self.plans[k] for k in active], self.command, compacted=True)
+
+    def close(self) -> None:
+        if self.closed:
+            return
+        self.closed = True
+        for k in self.active():  # the finished members closed theirs
+            self.members[k].logger.close()
+        self.collector.shutdown()
+        self.group.env.close()
+        for e in self.eval_envs:
+            e.close()
+
+    # -- evaluation and checkpoints
+
+    def _evaluate(self, iteration: int) -> None:
+        group, active = self.group, self.active()
         t0 = time.perf_counter()
         if group.counters is not None:
             group.counters.enabled = False
-        found = evaluate_members(eval_envs, group.actor, n_episodes=cfg.eval.episodes, max_steps=max_steps,
-                                 mode=mode, seeds=[eval_seed(p.seed, iteration) for p in plans])
+        found = evaluate_members(self.eval_envs, group.actor, n_episodes=self.cfg.eval.episodes,
+                                 max_steps=self.max_steps, mode=self.mode,
+                                 seeds=[eval_seed(p.seed, iteration) for p in self.plans])
         seconds = time.perf_counter() - t0
-        for k in active():
-            m, (result, executions) = members[k], found[k]
-            m.state.phase_s["eval"] += seconds / len(active())
+        for k in active:
+            m, (result, executions) = self.members[k], found[k]
+            m.state.phase_s["eval"] += seconds / len(active)
             if group.counters is not None:
                 group.counters.count_evaluation(k, executions)
-            _record_eval(m, result, iteration, world.solved_threshold)
+            record_eval(m.state, m.logger, result, iteration, self.cfg.env.solved_threshold)
         if group.counters is not None:
             group.counters.enabled = True
 
-    def check_deterministic(iteration: int) -> None:
+    def _check_deterministic(self, iteration: int) -> None:
+        group = self.group
         if group.counters is not None:
             group.counters.enabled = False
-        same, executions = deterministic_members(eval_envs, group.actor, max_steps=max_steps,
-                                                 seeds=[eval_seed(p.seed, iteration) for p in plans])
+        same, executions = deterministic_members(self.eval_envs, group.actor, max_steps=self.max_steps,
+                                                 seeds=[eval_seed(p.seed, iteration) for p in self.plans])
         if group.counters is not None:
             group.counters.enabled = True
-            for k in active():
+            for k in self.active():
                 group.counters.count_evaluation(k, executions[k])
         if not all(same):
             raise RuntimeError("two greedy evaluation episodes from two resets differ: the env is not "
                                "deterministic, so evaluating one episode for ten would be wrong")
 
-    def save_all() -> None:
+    def _save_all(self) -> None:
         """One group checkpoint of the active members, committed as one (``group_checkpoint``)."""
-        clock.stamp(state0)
+        self.clock.stamp(self.state0)
         data = []
-        for k in active():
-            m = members[k]
-            _copy_clock(state0, m.state)
+        for k in self.active():
+            m = self.members[k]
+            _copy_clock(self.state0, m.state)
             m.state.last_checkpoint = m.state.iteration
-            data.append(_member_checkpoint(group, k, m, paths[k], trained_on[k]))
-        group_checkpoint.commit([Path(members[k].plan.run_dir) for k in active()],
-                                members[active()[0]].state.iteration, data)
-
-    def finish(k: int, saved: bool = False) -> None:
-        """Member ``k`` is done: its last checkpoint (unless ``saved``: its checkpoint is the last
-        one already), its summary."""
-        m = members[k]
-        if not saved:
-            clock.stamp(state0)
-            _copy_clock(state0, m.state)
-            _save_member(group, k, m, paths[k], trained_on[k])
-        m.done = True
-        results[k] = summary_of(m.state, m.plan.config, group.n_params, mode, circuit=group.circuit_counts(k))
-        m.logger.close()
-        if on_done is not None:
-            on_done(m.plan, results[k])
-
-    def store(step) -> None:
-        """Each member's transition, and with ``algo.boundary=released`` the boundary entry of each
-        member whose episode it ended (members' buffers then differ in length)."""
-        if cfg.algo.boundary != "released":
-            group.buffer.extend(step)
-            return
-        group.buffer.extend(with_validity(step, True))
-        ended = step["next", "done"].reshape(len(plans), -1).any(-1).nonzero().flatten().tolist()
-        if ended:
-            group.buffer.extend(boundary_entry(step), members=ended)
-
-    def finish_done() -> None:
-        """Members that are done before the loop steps them (solved at the first evaluation; a
-        checkpoint at the end of the member's run, whose summary was not written) stop there, as
-        their single runs do."""
-        for k in active():
-            if is_done(members[k].state, cfg.max_iterations):
-                finish(k, saved=resume)
-
-    try:
-        with stop:
-            if resume:
-                finish_done()
-            if not resume:
-                for _ in range(cfg.init_random_frames):
-                    t0 = time.perf_counter()
-                    store(next(frames).squeeze(1))
-                    _add_phase(members, "env", time.perf_counter() - t0)
-                    if stop.signum is not None:
-                        raise Interrupted(stop.signum, None)
-                run_eval(0)
-                if mode == "single-deterministic":
-                    check_deterministic(0)
-                finish_done()
-            group.policy.random = False
-            window_t0 = time.perf_counter()
-            if active():  # none left when every member was done at its first evaluation
-                progress.start(members[active()[0]].state.iteration)
-            while active():
-                iteration = members[active()[0]].state.iteration
-                t0 = time.perf_counter()
-                group.policy.eps.fill_(epsilon_at(iteration, start=eps.start, minimum=eps.min, factor=eps.factor,
-                                                  every=eps.every))
-                step = next(frames).squeeze(1)
-                store(step)
-                t1 = time.perf_counter()
-                losses = _update(group, active())
-                t2 = time.perf_counter()
-                ended = step["next", "done"].reshape(-1).tolist()
-                for k in active():
-                    m = members[k]
-                    m.state.phase_s["env"] += (t1 - t0) / len(active())
-                    m.state.phase_s["learn"] += (t2 - t1) / len(active())
-                    m.state.window_loss.append(losses[k])
-                    m.state.iteration += 1
-                    if ended[k]:
-                        m.state.episodes += 1
-                        m.logger.log_scalar("train/episode_reward", float(step["next", "episode_reward"][k].sum()),
-                                            step=m.state.iteration)
-                iteration += 1
-                if iteration % cfg.eval.every == 0:
-                    run_eval(iteration)
-                now = None
-                for k in active():
-                    m = members[k]
-                    if iteration % cfg.log_every == 0 or m.state.solved or iteration == cfg.max_iterations:
-                        now = now or clock.stamp(state0)
-                        _copy_clock(state0, m.state)
-                        log_window(m.logger, m.state, float(group.policy.eps), seconds=now - window_t0,
-                                   circuit=group.circuit_counts(k))
-                        m.state.window_loss, m.state.window_it0 = [], iteration
-                if now is not None:
-                    window_t0 = now
-                for k in active():
-                    if members[k].state.solved or iteration >= cfg.max_iterations:
-                        finish(k)
-                if cfg.progress is not False and (progress.due() or not active()):
-                    # the members still training (all of them once the group is done)
-                    last = [members[k].state.last_eval_reward for k in active()] or [
-                        m.state.last_eval_reward for m in members]
-                    print(f"lockstep group of {n_members}: " + progress.line(
-                        iteration, f"{n_members - len(active())} done, eps {float(group.policy.eps):.3f}, "
-                                   f"last eval reward {sum(last) / len(last):.2f} (members' mean)"),
-                          file=sys.stderr, flush=True)
-                if not active():
-                    break
-                if n_members >= 4 and len(active()) <= COMPACT_WHEN * n_members:
-                    save_all()
-                    raise _Compact()
-                # one checkpoint for every member at one iteration, mid-episode or not (the env
-                # snapshot replays the episode in progress)
-                if iteration - state0.last_checkpoint >= cfg.checkpoint_every or stop.signum is not None:
-                    save_all()
-                    state0.last_checkpoint = iteration
-                    if stop.signum is not None:
-                        raise Interrupted(stop.signum, iteration)
-    except _Compact:
-        left = active()
-        for k in left:  # the finished members closed theirs
-            members[k].logger.close()
-        rest = train_group([plans[k] for k in left], command, on_done, compacted=True)
-        for k, result in zip(left, rest):
-            results[k] = result
-    finally:
-        collector.shutdown()
-        group.env.close()
-        for e in eval_envs:
-            e.close()
-    return results
+            data.append(_member_checkpoint(self.group, k, m, self.paths[k], self.trained_on[k]))
+        group_checkpoint.commit([Path(self.members[k].plan.run_dir) for k in self.active()], self.iteration(), data)
 
 
 class _SpecView:
@@ -790,36 +830,6 @@ class _SpecView:
     def __init__(self, plan: RunPlan):
         self.observation_spec = {"observation": torch.zeros(plan.n_features)}
         self.action_spec = Categorical(plan.n_actions, shape=())
-
-
-def _record_eval(m: Member, result: EvalResult, iteration: int, threshold: float | None) -> None:
-    state = m.state
-    state.last_eval_reward = result.reward_mean
-    if result.reward_mean > state.best_eval_reward:
-        state.best_eval_reward, state.best_eval_iteration = result.reward_mean, iteration
-        state.best_eval_goals = result.goals
-    if threshold is not None and result.reward_mean > threshold and not state.solved:
-        state.solved, state.steps_to_solve = True, iteration
-    for name, value in (("reward_mean", result.reward_mean), ("reward_std", result.reward_std),
-                        ("goals", result.goals), ("episode_length_mean", result.length_mean)):
-        m.logger.log_scalar(f"eval/{name}", value, step=iteration)
-
-
-def _update(group: Group, active: list[int]) -> list[float]:
-    """One double-DQN step of every active member: the sum of their mean losses (so each member's
-    gradient is its single run's), Adam, the target update; each member's loss."""
-    batch = group.buffer.sample()
-    per_sample = group.loss_module(batch)["loss"]  # [K, batch]
-    # algo.boundary=released: the boundary pairs masked out and counted in each member's mean
-    per_member = masked_mean(per_sample, batch["valid"]) if "valid" in batch.keys() else per_sample.mean(-1)
-    mask = torch.zeros(len(group.plans), dtype=per_member.dtype)
-    mask[active] = 1.0
-    loss = (per_member * mask).sum()
-    group.optimizer.zero_grad(set_to_none=True)
-    loss.backward()
-    group.optimizer.step()
-    group.target_updater.step()
-    return per_member.detach().tolist()
 
 
 def _add_phase(members: list[Member], phase: str, seconds: float) -> None:
