@@ -1,40 +1,47 @@
-"""Cost per member of a lockstep group against single runs, and against the bare physics.
+"""CPU cost per member-iteration of a group of K seeds, against one bare physics action.
 
-    python benchmarks/lockstep.py                               # 3x3 and 5x5; NN, PQC-1 L=36, PQC-3 L=24
-    python benchmarks/lockstep.py --worlds 3x3 --arches nn --members 10 --iterations 1000
+    python benchmarks/lockstep.py                                  # the whole table (hours on a quiet machine)
+    python benchmarks/lockstep.py --worlds 3x3 --arches nn --members 1 10 --old /tmp/old34
 
-For each (world, arch) it trains, in this one process and one torch thread, a single run and a
-lockstep group of ``--members`` seeds of the same config for ``--iterations`` iterations after a
-1,000-step random warm-up (no solve threshold, so every run goes the whole way), with the
-paper's evaluation protocol (every 100 iterations). Cost is **CPU seconds** of the process (the
-honest figure on a shared machine), read from the runs' ``time/cpu_s`` scalars between the first
-and the last log line, so the warm-up and start-up are left out; a group's cost is divided by its
-members. ``bare`` is one gymnasium step of the world with random actions, measured beside them
-(CPU ms). Printed per row: seconds per 1,000 iterations single and per member, their ratio, and
-each against 1,000 bare steps.
+For each (world, arch, K) it trains K seeds of one config (``loop.train`` for K = 1, else
+``loop.train_group``) twice, for ``--long`` and ``--short`` iterations (after a 1,000-step random
+warm-up, no solve threshold, so every run goes the whole way, with the paper's evaluation
+protocol), each in a fresh process on one torch thread. The cost is the difference of the two
+runs' process CPU seconds divided by ``K * (long - short)``: start-up, the warm-up and the first
+evaluation cancel. ``bare`` is one gymnasium step of the world with random actions (CPU ms),
+measured beside them; the ratio is cost / bare.
+
+``--old PATH``: a checkout of an earlier commit (``git worktree add /tmp/old34 d745340``); its
+single run (K = 1) is measured beside this one's, in the same way, for a side-by-side row.
+``--repeats N``: each cost is the median of N pairs of runs. Load average and CPU model are printed
+with the table (a shared machine inflates every figure; compare ratios within one table).
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import os
+import platform
 import statistics
+import subprocess
+import sys
 import tempfile
 import time
 from pathlib import Path
 
-import torch
-from hydra import compose, initialize_config_dir
-
-from qdrl_torchrl.config import CONF_DIR, to_config
-from qdrl_torchrl.plan import make_plan
-from qdrl_torchrl.rundir import read_scalars
-from qdrl_torchrl.training.loop import train, train_group
-from train_step import bare_env_ms  # benchmarks/ is the script's directory
-
+HERE = Path(__file__).resolve().parent
 ARCHES = {"nn": "+model=nn-256x128", "pqc1": "+model=pqc1-L36", "pqc3": "+model=pqc3-L24"}
+LABELS = {"nn": "NN (256;128)", "pqc1": "PQC-1 L=36", "pqc3": "PQC-3 L=24"}
 
 
 def plans_for(world: str, arch: str, iterations: int, seeds: list[int], root: Path, random_frames: int = 1000) -> list:
+    """The plans of seeds ``seeds`` of one config, each with a run dir under ``root``."""
+    from hydra import compose, initialize_config_dir
+
+    from qdrl_torchrl.config import CONF_DIR, to_config
+    from qdrl_torchrl.plan import make_plan
+
     overrides = [f"env={world}", ARCHES[arch], f"seed={seeds[0]}", f"max_iterations={iterations}",
                  f"init_random_frames={random_frames}", "progress=false", "env.solved_threshold=null"]
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
@@ -49,46 +56,106 @@ def plans_for(world: str, arch: str, iterations: int, seeds: list[int], root: Pa
     return plans
 
 
-def cpu_per_1000(run_dir: Path) -> float:
-    """CPU seconds per 1,000 iterations between the run's first and last log line."""
-    cpu = read_scalars(run_dir / "scalars" / "time" / "cpu_s.csv")
-    steps, values = cpu["step"].to_numpy(), cpu["value"].to_numpy()
-    return (values[-1] - values[0]) / (steps[-1] - steps[0]) * 1e3
+def child(world: str, arch: str, members: int, iterations: int) -> None:
+    """One measured run in this process: prints its training's CPU seconds as JSON."""
+    import torch
 
+    torch.set_num_threads(1)
+    import qdrl_torchrl
+    from qdrl_torchrl.training import loop
 
-def measure(world: str, arch: str, iterations: int, members: int) -> dict:
     with tempfile.TemporaryDirectory() as tmp:
-        root = Path(tmp)
-        [single] = plans_for(world, arch, iterations, [0], root / "single")
-        train(single)
-        single_s = cpu_per_1000(single.run_dir)
-        group = plans_for(world, arch, iterations, list(range(members)), root / "group")
-        train_group(group)
-        # the members share the process: each one's cpu_s is the group's
-        member_s = cpu_per_1000(group[0].run_dir) / members
-    kind, gym_id = single.config.env.kind, single.config.env.gym_id
-    bare_s = statistics.median(bare_env_ms(kind, gym_id, clock=time.process_time) for _ in range(3))
-    return {"world": world, "arch": arch, "single_s": single_s, "member_s": member_s, "bare_s": bare_s}
+        plans = plans_for(world, arch, iterations, list(range(members)), Path(tmp))
+        cpu0 = time.process_time()
+        if members == 1:
+            loop.train(plans[0])
+        else:
+            group = getattr(loop, "train_group", None)
+            if group is None:  # the code before one loop: the group's loop was lockstep's
+                from qdrl_torchrl.training.lockstep import train_group as group
+            group(plans)
+        cpu = time.process_time() - cpu0
+    print(json.dumps({"cpu_s": cpu, "package": str(Path(qdrl_torchrl.__file__).parent)}))
+
+
+def run_child(world: str, arch: str, members: int, iterations: int, code: Path | None) -> float:
+    env = dict(os.environ, OMP_NUM_THREADS="1", MKL_NUM_THREADS="1")
+    if code is not None:  # the old checkout's package first on the path
+        env["PYTHONPATH"] = f"{code}{os.pathsep}{env.get('PYTHONPATH', '')}"
+    done = subprocess.run([sys.executable, str(HERE / "lockstep.py"), "--child", world, arch, str(members),
+                           str(iterations)], env=env, cwd=HERE, capture_output=True, text=True)
+    if done.returncode != 0:
+        raise SystemExit(f"the measured run failed ({world} {arch} K={members} {iterations}):\n{done.stderr[-3000:]}")
+    result = json.loads(done.stdout.strip().splitlines()[-1])
+    if code is not None and not result["package"].startswith(str(code)):
+        raise SystemExit(f"--old {code}: the measured run imported {result['package']}; expected the old checkout's")
+    return result["cpu_s"]
+
+
+def cost(world: str, arch: str, members: int, long: int, short: int, code: Path | None, repeats: int) -> float:
+    """Median CPU s per member-iteration: (long run - short run) / (K * (long - short))."""
+    diffs = []
+    for _ in range(repeats):
+        diffs.append((run_child(world, arch, members, long, code) - run_child(world, arch, members, short, code))
+                     / (members * (long - short)))
+    return statistics.median(diffs)
+
+
+def bare_s(world: str) -> float:
+    """One bare physics action of the world (CPU s), the median of three measurements."""
+    from hydra import compose, initialize_config_dir
+
+    from qdrl_torchrl.config import CONF_DIR, to_config
+    from train_step import bare_env_ms
+
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        cfg = to_config(compose("config", overrides=[f"env={world}"]))
+    return statistics.median(bare_env_ms(cfg.env.kind, cfg.env.gym_id, clock=time.process_time)
+                             for _ in range(3)) / 1e3
+
+
+def cpu_model() -> str:
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or "unknown"
 
 
 def main() -> None:
+    if sys.argv[1:2] == ["--child"]:
+        world, arch, members, iterations = sys.argv[2:6]
+        return child(world, arch, int(members), int(iterations))
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--worlds", nargs="+", default=["3x3", "5x5"])
     parser.add_argument("--arches", nargs="+", default=list(ARCHES), choices=list(ARCHES))
-    parser.add_argument("--iterations", type=int, default=1000)
-    parser.add_argument("--members", type=int, default=10)
+    parser.add_argument("--members", nargs="+", type=int, default=[1, 2, 5, 10, 20])
+    parser.add_argument("--long", type=int, default=2000)
+    parser.add_argument("--short", type=int, default=500)
+    parser.add_argument("--repeats", type=int, default=1)
+    parser.add_argument("--old", type=Path, default=None, help="a checkout of the code to compare K = 1 with")
     args = parser.parse_args()
-    torch.set_num_threads(1)
-    print(f"CPU s per 1,000 iterations (one thread), K={args.members}, {args.iterations} iterations; "
-          "bare = 1,000 gymnasium steps")
-    print("| world | arch | single | per member | member / single | single / bare | member / bare |")
-    print("|---|---|---|---|---|---|---|")
+    if args.long <= args.short:
+        raise SystemExit(f"--long {args.long}: expected more iterations than --short {args.short}")
+    if args.old is not None and not (args.old / "qdrl_torchrl" / "__init__.py").is_file():
+        raise SystemExit(f"--old {args.old}: expected a checkout with qdrl_torchrl/ at its top")
+    print(f"CPU: {cpu_model()}; load average at start {os.getloadavg()[0]:.2f}; one torch thread; "
+          f"cost = (CPU of {args.long} - CPU of {args.short} iterations) / (K * {args.long - args.short}), "
+          f"median of {args.repeats}")
+    print("| world | arch | K | code | CPU ms / member-iteration | bare action, ms | ratio | load |")
+    print("|---|---|---|---|---|---|---|---|")
     for world in args.worlds:
+        bare = bare_s(world)
         for arch in args.arches:
-            r = measure(world, arch, args.iterations, args.members)
-            print(f"| {r['world']} | {r['arch']} | {r['single_s']:.2f} | {r['member_s']:.2f} | "
-                  f"{r['member_s'] / r['single_s']:.2f} | {r['single_s'] / r['bare_s']:.1f}x | "
-                  f"{r['member_s'] / r['bare_s']:.1f}x |", flush=True)
+            rows = [(k, "this", None) for k in args.members]
+            if args.old is not None:
+                rows.insert(1 if 1 in args.members else 0, (1, "old", args.old))
+            for k, label, code in rows:
+                c = cost(world, arch, k, args.long, args.short, code, args.repeats)
+                print(f"| {world} | {LABELS[arch]} | {k} | {label} | {c * 1e3:.2f} | {bare * 1e3:.2f} | "
+                      f"{c / bare:.2f}x | {os.getloadavg()[0]:.1f} |", flush=True)
 
 
 if __name__ == "__main__":

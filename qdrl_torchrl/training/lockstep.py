@@ -145,19 +145,24 @@ class MemberEnvs(EnvBase):
                            **self._flags(n)}, batch_size=[n], device=self.device)
 
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
+        # the members' results gathered in numpy and made tensors once (one conversion per key,
+        # not one per member: measured in docs/BENCHMARKS.md, "Lockstep groups")
         actions = tensordict.get("action").reshape(-1).tolist()
         n = len(self.members)
-        rewards = torch.zeros(n, 1)
-        flags = self._flags(n)
+        obs_all = np.empty((n, self._obs.shape[-1]), dtype=self._obs_dtype)
+        rewards = np.empty((n, 1), dtype=np.float32)
+        terminated_all, truncated_all = np.empty((n, 1), dtype=bool), np.empty((n, 1), dtype=bool)
         for k, (env, action) in enumerate(zip(self.members, actions)):
             obs, reward, terminated, truncated, _ = env.step(int(action))
-            self._obs[k] = torch.as_tensor(np.asarray(obs, dtype=self._obs_dtype))
-            rewards[k, 0] = torch.tensor(reward, dtype=torch.float32)
-            flags["terminated"][k, 0], flags["truncated"][k, 0] = bool(terminated), bool(truncated)
-        flags["done"] = flags["terminated"] | flags["truncated"]
-        self._returns = self._returns + rewards
-        return TensorDict({"observation": self._obs.clone(), "reward": rewards,
-                           "episode_reward": self._returns.clone(), **flags}, batch_size=[n], device=self.device)
+            obs_all[k], rewards[k, 0] = obs, reward
+            terminated_all[k, 0], truncated_all[k, 0] = bool(terminated), bool(truncated)
+        self._obs = torch.from_numpy(obs_all).to(torch.float32)
+        reward_t = torch.from_numpy(rewards)
+        terminated_t, truncated_t = torch.from_numpy(terminated_all), torch.from_numpy(truncated_all)
+        self._returns = self._returns + reward_t
+        return TensorDict({"observation": self._obs.clone(), "reward": reward_t,
+                           "episode_reward": self._returns.clone(), "done": terminated_t | truncated_t,
+                           "terminated": terminated_t, "truncated": truncated_t}, batch_size=[n], device=self.device)
 
     def _set_seed(self, seed: int | None) -> None:
         raise RuntimeError("a MemberEnvs is seeded per member: seed_members(seeds)")
