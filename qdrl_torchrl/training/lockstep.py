@@ -48,6 +48,7 @@ from tensordict import TensorDict, TensorDictBase
 from tensordict.nn import TensorDictModuleBase
 from torchrl.data import Bounded, Categorical, Composite, Unbounded
 from torchrl.envs import EnvBase
+from torchrl.objectives.utils import distance_loss
 
 from qdrl_torchrl.models import make_qnet
 from qdrl_torchrl.models.noise import NoisyPQC, StackedNoisyPQC
@@ -57,7 +58,7 @@ from qdrl_torchrl.models.value_module import QuantumValueModule
 from qdrl_torchrl.plan import RunPlan
 from qdrl_torchrl.training import checkpoint as ckpt
 from qdrl_torchrl.training import group_checkpoint
-from qdrl_torchrl.training.components import (boundary_entry, make_actor, make_collector, make_loggers, make_loss,
+from qdrl_torchrl.training.components import (LOSS_FUNCTIONS, boundary_entry, make_actor, make_collector, make_loggers, make_loss,
                                               make_optimizer, make_target_updater, masked_mean, with_validity)
 from qdrl_torchrl.training.environments import ResetSnapshot, make_eval_env, make_gym_env, world_options
 from qdrl_torchrl.training.evaluation import (EvalResult, Episodes, episode_seeds, eval_env_count, eval_seed,
@@ -395,6 +396,7 @@ class Group:
             shadows.append(make_loss(make_actor(copy.deepcopy(net), spec), spec, gamma=algo.gamma, loss=algo.loss))
         self.generators, self.shadows = generators, shadows
         qnet = stack_qnets(first, nets).to(cfg.device)
+        self.stacked_net = qnet.module  # the stacked network itself: [K, B, F] -> [K, B, n_actions]
         # the single run's action spec: the actor's argmax and the loss's gather act on the last
         # dim, whatever the leading (member, batch) dims
         member_spec = _single_action_spec(first.n_actions, cfg.device)
@@ -529,6 +531,34 @@ def stacks(plan: RunPlan) -> bool:
     stack would hardly help a parameter-shift update (docs/BENCHMARKS.md, "Shots")."""
     cfg = plan.config
     return cfg.buffer.kind == "uniform" and cfg.arch.shots is None and cfg.arch.gradient == "exact"
+
+
+def stacked_double_dqn_loss(net: torch.nn.Module, loss_module, batch: TensorDictBase, *,
+                            loss_function: str) -> torch.Tensor:
+    """The per-sample loss ``[K, B]`` of ``DQNLoss(double_dqn=True)`` with its TD(0) target,
+    computed on plain tensors: the same operations on the same values as
+    ``loss_module(batch)["loss"]`` (``reduction="none"``), so the same numbers (the group goldens
+    are byte-identical, ``tests/test_loop_golden.py``), without TorchRL's tensordict plumbing
+    around them (a third of a stacked update's time: docs/BENCHMARKS.md, "Lockstep groups").
+
+    ``net`` is the loss module's stacked network (``[K, B, F] -> [K, B, n_actions]``); the target
+    network is its parameters swapped for the loss module's target parameters. All three calls
+    run with gradients on, as ``DQNLoss``'s do (a PQC's execution counter counts them as learning
+    calls, and counts parameter-shift circuits only for the first, whose parameters require
+    gradients)."""
+    nxt = batch["next"]
+    pred = torch.gather(net(batch["observation"]), -1, batch["action"].unsqueeze(-1)).squeeze(-1)
+    next_obs = nxt["observation"]
+    # the online network picks the next action, with its parameters' data (as DQNLoss: a PQC's
+    # counter then sees no trainable rotation in this call), the target network values it
+    with loss_module.value_network_params.data.to_module(loss_module.value_network, preserve_module_state=False):
+        next_action = torch.argmax(net(next_obs), dim=-1).to(torch.long).unsqueeze(-1)
+    with loss_module.target_value_network_params.to_module(loss_module.value_network, preserve_module_state=False):
+        next_target = net(next_obs)
+    next_value = torch.gather(next_target, -1, index=next_action)
+    not_terminated = (~nxt["terminated"]).int()
+    target = (nxt["reward"] + loss_module.value_estimator.gamma * not_terminated * next_value).squeeze(-1)
+    return distance_loss(pred, target, loss_function)
 
 
 COMPACT_WHEN = 0.5  # the group goes on without its finished members once at most half are left
@@ -678,7 +708,9 @@ class Stacked:
     def loss(self, batch: TensorDictBase) -> torch.Tensor:
         """Each member's mean loss ``[K]`` (``algo.boundary=released``: its boundary pairs masked
         out and counted in its mean)."""
-        per_sample = self.group.loss_module(batch)["loss"]  # [K, batch]
+        group = self.group
+        per_sample = stacked_double_dqn_loss(group.stacked_net, group.loss_module, batch,
+                                             loss_function=LOSS_FUNCTIONS[self.cfg.algo.loss])  # [K, batch]
         return masked_mean(per_sample, batch["valid"]) if "valid" in batch.keys() else per_sample.mean(-1)
 
     def optimizer_step(self, per_member: torch.Tensor) -> None:

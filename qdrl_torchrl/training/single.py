@@ -539,6 +539,9 @@ class SingleRuns:
         out = []
         for j, k in enumerate(self.active()):
             run = self.runs[k]
+            if run.rng is None:  # a run alone: no streams to swap (its loop costs what it did)
+                out.append(getattr(run, method)(*(args[j] for args in per_run)))
+                continue
             with run.streams():
                 out.append(getattr(run, method)(*(args[j] for args in per_run)))
         return out
