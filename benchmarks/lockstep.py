@@ -11,8 +11,9 @@ runs' process CPU seconds divided by ``K * (long - short)``: start-up, the warm-
 evaluation cancel. ``bare`` is one gymnasium step of the world with random actions (CPU ms),
 measured beside them; the ratio is cost / bare.
 
-``--old PATH``: a checkout of an earlier commit (``git worktree add /tmp/old34 d745340``); its
-single run (K = 1) is measured beside this one's, in the same way, for a side-by-side row.
+``--old PATH``: a checkout of an earlier commit (``git archive d745340 | tar -x -C /tmp/old34``);
+its single run (K = 1) is measured beside this one's, in the same way, for a side-by-side row
+(``--old-all``: its group of every K too).
 ``--repeats N``: each cost is the median of N pairs of runs. Load average and CPU model are printed
 with the table (a shared machine inflates every figure; compare ratios within one table).
 """
@@ -136,6 +137,7 @@ def main() -> None:
     parser.add_argument("--short", type=int, default=500)
     parser.add_argument("--repeats", type=int, default=1)
     parser.add_argument("--old", type=Path, default=None, help="a checkout of the code to compare K = 1 with")
+    parser.add_argument("--old-all", action="store_true", help="with --old: an old row beside every K, not K = 1 only")
     args = parser.parse_args()
     if args.long <= args.short:
         raise SystemExit(f"--long {args.long}: expected more iterations than --short {args.short}")
@@ -149,9 +151,13 @@ def main() -> None:
     for world in args.worlds:
         bare = bare_s(world)
         for arch in args.arches:
-            rows = [(k, "this", None) for k in args.members]
-            if args.old is not None:
-                rows.insert(1 if 1 in args.members else 0, (1, "old", args.old))
+            rows = []
+            for k in args.members:
+                rows.append((k, "this", None))
+                if args.old is not None and (k == 1 or args.old_all):
+                    rows.append((k, "old", args.old))
+            if args.old is not None and 1 not in args.members:
+                rows.insert(0, (1, "old", args.old))
             for k, label, code in rows:
                 c = cost(world, arch, k, args.long, args.short, code, args.repeats)
                 print(f"| {world} | {LABELS[arch]} | {k} | {label} | {c * 1e3:.2f} | {bare * 1e3:.2f} | "
