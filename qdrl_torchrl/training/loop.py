@@ -34,7 +34,7 @@ from qdrl_torchrl.training.single import SingleRuns
 def train(plan: RunPlan, command: str | None = None) -> dict:
     """Train the run of ``plan`` (its seed and run dir fixed), resuming from its checkpoint if
     there is one; a resume is recorded in ``meta.json`` with ``command`` (default: as typed)."""
-    return run_loop(lambda: SingleRuns([plan], command))[0]
+    return run_loop(SingleRuns([plan], command))[0]
 
 
 def train_group(plans: list[RunPlan], command: str | None = None, on_done=None) -> list[dict]:
@@ -45,16 +45,14 @@ def train_group(plans: list[RunPlan], command: str | None = None, on_done=None) 
     Stacked (:class:`~qdrl_torchrl.training.lockstep.Stacked`) when ``lockstep.stacks`` says the
     config can be; else each member its single run (``buffer.kind=prioritized``, ``arch.shots``,
     ``arch.gradient=parameter_shift``)."""
-    if stacks(plans[0]):
-        return run_loop(lambda: Stacked(plans, command), on_done)
-    return run_loop(lambda: SingleRuns(plans, command), on_done)
+    members = Stacked(plans, command) if stacks(plans[0]) else SingleRuns(plans, command)
+    return run_loop(members, on_done)
 
 
-def run_loop(build, on_done=None) -> list[dict]:
-    """The loop. ``build()`` makes the members (resumed from their checkpoints where they have
-    them); returns each member's result, in the members' order."""
+def run_loop(members, on_done=None) -> list[dict]:
+    """The loop over ``members`` (built, resumed from their checkpoints where they have them);
+    returns each member's result, in the members' order; closes them."""
     stop = StopRequest()
-    members = build()
     plans = list(members.plans)
     results: list[dict | None] = [None] * len(plans)
 

@@ -523,6 +523,7 @@ class SingleRuns:
     def __init__(self, plans: list[RunPlan], command: str | None = None):
         self.plans = plans
         self.runs: list[Run] = []
+        self.progress = ProgressLines(plans[0].config.max_iterations)
         try:
             for plan in plans:  # each built from its seed, as its single run is
                 self.runs.append(Run(plan, command, alone=len(plans) == 1))
@@ -548,6 +549,7 @@ class SingleRuns:
 
     def warm_up(self, stop: StopRequest) -> None:
         self._each("warm_up", [stop] * len(self.runs))
+        self.progress.start(min(r.state.iteration for r in self.runs))
 
     def set_epsilon(self) -> None:
         self._each("set_epsilon")
@@ -593,7 +595,16 @@ class SingleRuns:
             return self.runs[k].finish()
 
     def report(self) -> None:
-        """Progress lines: each run alone prints its own (:meth:`Run.log_due`)."""
+        """A group's progress line every 30 s (a run alone prints its own, :meth:`Run.log_due`)."""
+        runs, active = self.runs, self.active()
+        if len(runs) == 1 or runs[0].cfg.progress is False or not (self.progress.due() or not active):
+            return
+        last = [r.state.last_eval_reward for r in ([runs[k] for k in active] or runs)
+                if r.state.last_eval_reward is not None] or [float("nan")]
+        print(f"lockstep group of {len(runs)} (single runs): " + self.progress.line(
+            max(r.state.iteration for r in runs), f"{len(runs) - len(active)} done, last eval reward "
+                                                  f"{sum(last) / len(last):.2f} (members' mean)"),
+              file=sys.stderr, flush=True)
 
     def checkpoint_due(self, stop: StopRequest) -> None:
         self._each("checkpoint_due", [stop] * len(self.active()))
