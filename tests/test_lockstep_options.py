@@ -67,3 +67,37 @@ def test_a_stacked_group_takes_exact_circuits_and_the_uniform_buffer():
 
     for overrides in (["arch=nn"], ["arch=pqc1", "layers=2"], ["arch=pqc1", "layers=2", "arch.noise=0.01"]):
         assert stacks(make_plan(to_config(_cfg(*TINY, *overrides, "seed=3", "lockstep=2"))))
+
+
+def test_a_group_of_single_runs_stopped_mid_run_resumes_to_the_csvs_of_one_not_stopped(tmp_path, monkeypatch):
+    """A stop checkpoints every member (each its own single-run checkpoint, mid-episode too); the
+    rerun resumes each and ends with the CSVs of a group that was not stopped."""
+    import signal
+
+    from qdrl_torchrl.training import single
+
+    overrides = [*OPTIONS["prioritized"], "seed=3", "lockstep=2"]
+    _train(tmp_path / "whole", *overrides)
+    update, calls = single.optimizer_step, []
+
+    def update_then_stop(optimizer, loss):
+        calls.append(1)
+        if len(calls) == 2 * 37:  # both members at iteration 37, the second in its update
+            signal.raise_signal(signal.SIGTERM)
+        return update(optimizer, loss)
+
+    monkeypatch.setattr(single, "optimizer_step", update_then_stop)
+    with pytest.raises(SystemExit) as stopped:
+        _train(tmp_path / "stopped", *overrides)
+    assert stopped.value.code == 128 + signal.SIGTERM
+    monkeypatch.setattr(single, "optimizer_step", update)
+    stopped_dirs = sorted((tmp_path / "stopped").glob("*-seed*"))
+    assert [json.loads((d / "meta.json").read_text()).get("resumes") for d in stopped_dirs] == [None, None]
+    assert not any((d / "summary.json").exists() for d in stopped_dirs)
+    _train(tmp_path / "stopped", *overrides)
+    for whole in sorted((tmp_path / "whole").glob("*-seed*")):
+        resumed = tmp_path / "stopped" / whole.name
+        assert len(json.loads((resumed / "meta.json").read_text())["resumes"]) == 1
+        want, got = kept_files(whole), kept_files(resumed)
+        for path in want:
+            assert got[path] == want[path], (whole.name, path)
