@@ -1,4 +1,7 @@
-"""Seeds in lockstep: K double-DQN agents of one config, differing only by seed, in one process.
+"""Seeds in lockstep, stacked: K double-DQN agents of one config, differing only by seed, in one
+process, as the members of ``loop.run_loop`` (:class:`Stacked`, one method per step of the loop).
+Configs a stack does not take (:func:`stacks`) are trained as single runs side by side instead
+(``single.SingleRuns``).
 
 Every member is the single run of its seed, computed side by side:
 
@@ -15,7 +18,8 @@ random streams      member ``k`` draws its warm-up actions, exploration and repl
                     after building its network: the same numbers as its single run
 replay              :class:`MemberReplay`: one storage with a member axis, ``[K, capacity]``,
                     sampled with each member's generator (the single run's ``RandomSampler`` draw)
-loss                ``DQNLoss(double_dqn=True, reduction="none")``; the loss minimised is the sum
+loss                ``DQNLoss(double_dqn=True, reduction="none")``'s operations on plain tensors
+                    (:func:`stacked_double_dqn_loss`, equal to the bit); the loss minimised is the sum
                     over members of each member's mean loss, so member ``k``'s gradient is its
                     single run's; Adam over the stacked parameters is elementwise (K Adams)
 target, epsilon     one ``HardUpdate`` and one schedule: every member is at the same iteration
