@@ -27,18 +27,10 @@ PACKAGE = Path(__file__).resolve().parents[1] / "qdrl_torchrl"
 CONSTANTS = {"CONFIG", "META", "SUMMARY", "CHECKPOINT", "CURVE", "LOCK", "SCALARS", "RUN_MARKERS", "NAMES"}
 PATH_CALLS = {"Path", "PurePath", "join", "joinpath", "open", "with_name"}
 
-#: (file relative to the package, what it may spell) allowed for now, each with its reason.
+#: (file relative to the package, what it may spell) allowed, each with its reason.
 ALLOWED = {
     # The package's own conf/config.yaml (Hydra's primary config), not a run directory's file.
     ("resources.py", '"config.yaml"'),
-    # The training loop and the lockstep group's checkpoint are being rewritten (issue #34, the
-    # one loop for K >= 1); they still join run-dir paths by hand. The rewrite routes them through
-    # RunDir (checkpoint_path, scalars_path, truncate_scalars, ...) and empties these entries.
-    ("training/loop.py", "CHECKPOINT"),
-    ("training/loop.py", '"scalars"'),
-    ("training/lockstep.py", "CHECKPOINT"),
-    ("training/lockstep.py", '"scalars"'),
-    ("training/group_checkpoint.py", "CHECKPOINT"),
 }
 
 

@@ -25,7 +25,7 @@ import re
 from pathlib import Path
 from typing import Callable
 
-from qdrl_torchrl.rundir import CHECKPOINT, RunFileError, write_atomic
+from qdrl_torchrl.rundir import RunDir, RunFileError, write_atomic
 from qdrl_torchrl.training.checkpoint import CheckpointError
 
 PENDING = ".checkpoint.pt.group-"
@@ -61,7 +61,7 @@ def commit(run_dirs: list[Path], iteration: int, checkpoints: list) -> None:
                                   "one)") from None
         raise
     for path in pendings:  # committed: a rerun would finish this too (recover)
-        os.replace(path, path.parent / CHECKPOINT)
+        os.replace(path, RunDir(path.parent).checkpoint_path)
         _fsync_dir(path.parent)
 
 
@@ -88,14 +88,14 @@ def recover(run_dirs: list[Path], iteration_of: Callable[[Path], int]) -> str | 
     def has(run_dir: Path) -> bool:
         if latest in pending[run_dir]:
             return True
-        current = run_dir / CHECKPOINT
+        current = RunDir(run_dir).checkpoint_path
         return current.is_file() and iteration_of(current) >= latest
 
     committed = all(has(d) for d in pending)
     for run_dir, files in pending.items():
         for n, path in files.items():
             if committed and n == latest:
-                os.replace(path, run_dir / CHECKPOINT)
+                os.replace(path, RunDir(run_dir).checkpoint_path)
                 _fsync_dir(run_dir)
             else:
                 path.unlink()
