@@ -18,9 +18,11 @@ from qdrl_torchrl.analysis import compare_steps, load_sweep, mean_ci
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "docs" / "results"
 PAGE = (ROOT / "docs" / "REPRODUCTION.md").read_text(encoding="utf-8")
-#: a row's configuration (its option, as the page writes it) -> the analysis label of its runs
-LABELS = {"`arch.init=keras`": "(256;128) keras", "`algo.boundary=released`": "(256;128) boundary",
-          "`+fidelity=released`": "(256;128) fidelity-released"}
+#: a row's configuration (its option, as the page writes it) -> (world, analysis label) of its runs
+LABELS = {"`arch.init=keras`": ("5x5", "(256;128) keras"), "`algo.boundary=released`": ("5x5", "(256;128) boundary"),
+          "`+fidelity=released`": ("5x5", "(256;128) fidelity-released"),
+          # stage 0's second arm: our agent on the released 5x5 world (reference/released_gym.py, env=gym)
+          "`env=gym env.gym_id=released_gym:Released5x5-v0`": ("gym", "(256;128)")}
 
 
 def _section() -> str:
@@ -44,13 +46,12 @@ def _num(text: str) -> float:
 
 def _runs():
     data = load_sweep([RESULTS / "fidelity", RESULTS / "scaling_5x5"])
-    runs = data.runs[(data.runs["status"] == "complete") & (data.runs["env"] == "5x5")]
-    return runs
+    return data.runs[(data.runs["status"] == "complete") & data.runs["env"].isin(["5x5", "gym"])]
 
 
 def test_every_kept_fidelity_configuration_has_its_row_and_each_row_its_logs():
     runs = _runs()
-    kept = {label for label in runs["size_label"] if label in LABELS.values()}
+    kept = {key for key in zip(runs["env"], runs["size_label"]) if key in LABELS.values()}
     rows = _rows()
     assert kept == {LABELS[name] for name in rows}, (kept, sorted(rows))
 
@@ -59,8 +60,9 @@ def test_every_kept_fidelity_configuration_has_its_row_and_each_row_its_logs():
 def test_a_fidelity_row_is_its_logs(name):
     cells = _rows()[name]
     runs = _runs()
-    mine = runs[runs["size_label"] == LABELS[name]]
-    ours = runs[runs["size_label"] == "(256;128)"]["steps"]
+    env, label = LABELS[name]
+    mine = runs[(runs["env"] == env) & (runs["size_label"] == label)]
+    ours = runs[(runs["env"] == "5x5") & (runs["size_label"] == "(256;128)")]["steps"]
     assert len(ours) == 20
     assert cells[2] == f"{int(mine['solved'].sum())}/{len(mine)}"
     mean, lo, hi = mean_ci(mine["steps"])
@@ -82,4 +84,5 @@ def test_the_released_codes_runs_stated_are_their_logs():
     summary = json.loads((RESULTS / "fidelity" / "released" / "5x5-nn-256x128-released-seed0" / "summary.json").read_text())
     assert summary["solved"] and _num(stated) == summary["steps_to_solve"]
     runs = _runs()
-    assert list(runs[runs["size_label"] == "(256;128) released"]["steps"]) == [summary["steps_to_solve"]]
+    assert list(runs[(runs["env"] == "5x5") & (runs["size_label"] == "(256;128) released")]["steps"]) == [
+        summary["steps_to_solve"]]
