@@ -23,9 +23,9 @@ cpu_model=${2:-Haswell-noTSX}
 out_dir=${3:-$(mktemp -d)}
 python=${PYTHON:-.venv/bin/python}
 
+[ -f "$run_dir/config.yaml" ] || { echo "RUN_DIR=$run_dir: expected a run dir with config.yaml" >&2; exit 2; }
 run_dir=$(cd "$run_dir" && pwd)
-[ -f "$run_dir/config.yaml" ] || { echo "RUN_DIR=$run_dir: expected a run dir with config.yaml"; exit 2; }
-command -v qemu-x86_64 >/dev/null || { echo "qemu-x86_64 not found: apt-get install qemu-user"; exit 2; }
+command -v qemu-x86_64 >/dev/null || { echo "qemu-x86_64 not found: expected qemu-user (apt-get install qemu-user)" >&2; exit 2; }
 
 if grep -q '^kernels: portable' "$run_dir/config.yaml"; then
   export MKL_CBWR=COMPATIBLE ATEN_CPU_CAPABILITY=default

@@ -151,3 +151,20 @@ def test_the_gate_noise_table_is_what_its_logs_give():
 
 def test_the_finite_shots_table_is_what_its_logs_give():
     assert_variants_table("Finite shots, stages B and C", "shots_3x3")
+
+
+def test_the_portable_kept_run_is_what_training_md_says():
+    """TRAINING.md's emulated-CPU check names a kept run made with portable kernels that solved at
+    the iteration its summary says (the rerun itself: scripts/rerun-on-emulated-cpu.sh)."""
+    import json
+    import re
+
+    import yaml
+
+    page = (RESULTS.parent / "TRAINING.md").read_text(encoding="utf-8")
+    [name, solved] = re.findall(r"kept run `docs/results/portable/([\w-]+)` \(the\s+command above, solved at "
+                                r"([\d,]+) iterations", page)[0]
+    run = RESULTS / "portable" / name
+    summary = json.loads((run / "summary.json").read_text())
+    assert yaml.safe_load((run / "config.yaml").read_text())["kernels"] == "portable"
+    assert summary["complete"] and summary["solved"] and summary["steps_to_solve"] == int(solved.replace(",", ""))

@@ -86,7 +86,8 @@ def test_the_entry_point_resolves_auto_from_the_config():
 def test_a_local_multirun_divides_the_cores_by_its_jobs(monkeypatch):
     overrides = ["env=dynamic", "+model=pqc3-L16", "torch_threads=auto", "hydra/launcher=local",
                  "hydra.launcher.n_jobs=2"]
-    monkeypatch.setattr("qdrl_torchrl.training.threads.available_cores", lambda: 16)
+    for user in ("qdrl_torchrl.plan", "qdrl_torchrl.train"):  # the modules that count the cores
+        monkeypatch.setattr(f"{user}.available_cores", lambda: 16)
     HydraConfig.instance().set_config(_compose(*overrides, "hydra.mode=MULTIRUN", hydra_config=True))
     try:
         assert torch_threads_of(_config(*overrides)) == 8
