@@ -116,13 +116,10 @@ def bare_s(world: str) -> float:
 
 
 def cpu_model() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or "unknown"
+    """The CPU model, as meta.json records it (``qdrl_torchrl.kernels.cpu``)."""
+    from qdrl_torchrl.kernels import cpu
+
+    return cpu()["model"] or platform.processor() or "unknown"
 
 
 def main() -> None:

@@ -15,7 +15,6 @@ import argparse
 import cProfile
 import io
 import os
-import platform
 import pstats
 import tempfile
 import time
@@ -23,18 +22,8 @@ from pathlib import Path
 
 import torch
 
-from lockstep import ARCHES, plans_for  # benchmarks/ is the script's directory
+from lockstep import ARCHES, cpu_model, plans_for  # benchmarks/ is the script's directory
 from qdrl_torchrl.training.loop import train_group
-
-
-def cpu_model() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or "unknown"
 
 
 def own_time_by(stats: pstats.Stats, match) -> tuple[float, int]:
